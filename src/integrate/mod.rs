@@ -1,0 +1,302 @@
+//! The simulation: particle sets, the stages a scene needs, and one explicit `step()` with a fixed
+//! order — neighbours → soil velocity gradient → stress update → wall stress → momentum →
+//! symplectic-Euler (leapfrog) update v ← v + a dt, x ← x + v dt, ρ ← ρ + dρ/dt dt.
+
+mod initial_stress;
+
+pub use initial_stress::RampReport;
+
+use crate::boundary;
+use crate::kernel::Kernel;
+use crate::neighbours::{CellGrid, NeighbourList};
+use crate::particles::{build_soil, build_walls, SoilSet, WallSet};
+use crate::scene::{CaseError, Scene};
+use crate::soil::{MaterialModel, SoilNeighbours, SoilNumerics, SoilStage};
+use nalgebra::Vector2;
+use std::time::Instant;
+
+/// Wall-clock seconds spent in each stage.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct StageTimers {
+    pub neighbours: f64,
+    /// Velocity gradient sweep and stress update.
+    pub soil_strain_stress: f64,
+    /// Wall stress, artificial stress and momentum sweep.
+    pub soil_momentum: f64,
+    /// Time integration and checks.
+    pub integrate: f64,
+    pub output: f64,
+}
+
+/// Why a run stopped before its end time.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Breakdown {
+    NotFinite { step: u64 },
+    ParticlesLost { count: usize },
+}
+
+impl Breakdown {
+    pub fn exit_reason(&self) -> &'static str {
+        match self {
+            Breakdown::NotFinite { .. } => "nan",
+            Breakdown::ParticlesLost { .. } => "particles_lost",
+        }
+    }
+}
+
+impl std::fmt::Display for Breakdown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Breakdown::NotFinite { step } => write!(f, "a non-finite value appeared at step {step}"),
+            Breakdown::ParticlesLost { count } => {
+                write!(f, "{count} particles left the domain")
+            }
+        }
+    }
+}
+
+pub struct Simulation {
+    pub scene: Scene,
+    pub kernel: Kernel<2>,
+    pub soil: SoilSet<2>,
+    /// Present only when the scene has soil.
+    pub soil_stage: Option<SoilStage<2>>,
+    pub walls: WallSet<2>,
+    pub gravity: Vector2<f64>,
+    pub time: f64,
+    pub steps: u64,
+    pub dt_min: f64,
+    pub dt_max: f64,
+    pub timers: StageTimers,
+    /// Velocity damping (1/s), non-zero only while gravity is ramped at the start.
+    damping: f64,
+    /// Fraction of gravity applied (1 except during the ramp).
+    gravity_scale: f64,
+    soil_soil: NeighbourList,
+    soil_wall: NeighbourList,
+    wall_soil: NeighbourList,
+    max_acceleration: f64,
+    domain: (Vector2<f64>, Vector2<f64>),
+    pub ramp: Option<RampReport>,
+}
+
+impl Simulation {
+    /// Builds particles and stages; applies a geostatic initial stress (refused when it lies
+    /// outside the yield surface). The gravity ramp is run separately by `settle_under_gravity`.
+    pub fn new(scene: Scene) -> Result<Simulation, CaseError> {
+        let (soil, mut taken) = build_soil(&scene);
+        let walls = build_walls(&scene, &mut taken);
+        let n = &scene.case.numerics;
+        let kernel = Kernel::<2>::new(n.kernel, scene.smoothing_length());
+        let dx = scene.spacing();
+        let materials: Vec<MaterialModel> = scene
+            .case
+            .material
+            .iter()
+            .map(MaterialModel::from_spec)
+            .collect();
+        let soil_stage = (!soil.is_empty()).then(|| {
+            let numerics = SoilNumerics {
+                kernel,
+                spacing: dx,
+                viscosity_alpha: n.artificial_viscosity.alpha,
+                viscosity_beta: n.artificial_viscosity.beta,
+                stress_epsilon: n.artificial_stress.epsilon,
+                stress_exponent: n
+                    .artificial_stress
+                    .n
+                    .unwrap_or_else(|| kernel.w(0.0) / kernel.w(dx)),
+            };
+            SoilStage::new(materials, numerics, soil.len())
+        });
+        let g = &scene.case.physics.gravity;
+        let domain = domain_box(&soil, &walls, dx);
+        let mut sim = Simulation {
+            gravity: Vector2::new(g[0], g[1]),
+            scene,
+            kernel,
+            soil,
+            soil_stage,
+            walls,
+            time: 0.0,
+            steps: 0,
+            dt_min: f64::INFINITY,
+            dt_max: 0.0,
+            timers: StageTimers::default(),
+            damping: 0.0,
+            gravity_scale: 1.0,
+            soil_soil: NeighbourList::default(),
+            soil_wall: NeighbourList::default(),
+            wall_soil: NeighbourList::default(),
+            max_acceleration: 0.0,
+            domain,
+            ramp: None,
+        };
+        initial_stress::apply_geostatic(&mut sim)?;
+        Ok(sim)
+    }
+
+    pub fn spacing(&self) -> f64 {
+        self.scene.spacing()
+    }
+
+    /// The stable time step: dt = CFL h/(c + |v|_max) and 0.25 √(h/|a|_max).
+    pub fn stable_dt(&self) -> f64 {
+        let h = self.kernel.h;
+        let cfl = self.scene.case.time.cfl;
+        let mut dt = f64::INFINITY;
+        if let Some(stage) = &self.soil_stage {
+            let vmax = self
+                .soil
+                .velocity
+                .iter()
+                .map(|v| v.norm())
+                .fold(0.0, f64::max);
+            dt = dt.min(cfl * h / (stage.max_wave_speed() + vmax));
+        }
+        let a = self.max_acceleration.max(self.gravity.norm());
+        if a > 0.0 {
+            dt = dt.min(0.25 * (h / a).sqrt());
+        }
+        dt
+    }
+
+    /// Rebuilds the neighbour lists of every relation present.
+    fn find_neighbours(&mut self) {
+        let radius = self.kernel.support();
+        let soil_grid = CellGrid::new(&self.soil.position, radius);
+        self.soil_soil = NeighbourList::build(
+            &self.soil.position,
+            &soil_grid,
+            &self.soil.position,
+            radius,
+            true,
+        );
+        if !self.walls.is_empty() {
+            let wall_grid = CellGrid::new(&self.walls.position, radius);
+            self.soil_wall = NeighbourList::build(
+                &self.soil.position,
+                &wall_grid,
+                &self.walls.position,
+                radius,
+                false,
+            );
+            self.wall_soil = NeighbourList::build(
+                &self.walls.position,
+                &soil_grid,
+                &self.soil.position,
+                radius,
+                false,
+            );
+        }
+    }
+
+    /// Advances the state by one stable time step (never past `t_stop`); returns dt.
+    pub fn step(&mut self, t_stop: f64) -> Result<f64, Breakdown> {
+        let stable = self.stable_dt();
+        // a step shortened to land on an output time does not count as the stable step
+        let dt = stable.min((t_stop - self.time).max(1e-300));
+        if self.soil_stage.is_none() {
+            self.time += dt;
+            self.steps += 1;
+            return Ok(dt);
+        }
+        let t0 = Instant::now();
+        self.find_neighbours();
+        let stage = self.soil_stage.as_mut().expect("checked above");
+        let t1 = Instant::now();
+        let nb = SoilNeighbours {
+            soil: &self.soil_soil,
+            walls: &self.soil_wall,
+        };
+        stage.velocity_gradient_sweep(&self.soil, &self.walls, &nb);
+        stage.update_stress(&mut self.soil, dt);
+        let t2 = Instant::now();
+        boundary::extrapolate_wall_stress(&mut self.walls, &self.soil, &self.wall_soil, &self.kernel);
+        let g = self.gravity * self.gravity_scale;
+        stage.momentum_sweep(&self.soil, &self.walls, &nb, &g, self.damping);
+        let t3 = Instant::now();
+        let soil = &mut self.soil;
+        let mut amax: f64 = 0.0;
+        for i in 0..soil.len() {
+            soil.velocity[i] += stage.acceleration[i] * dt;
+            soil.position[i] += soil.velocity[i] * dt;
+            soil.density[i] += stage.density_rate[i] * dt;
+            amax = amax.max(stage.acceleration[i].norm());
+        }
+        self.max_acceleration = amax;
+        self.time += dt;
+        self.steps += 1;
+        if dt == stable {
+            self.dt_min = self.dt_min.min(dt);
+        }
+        self.dt_max = self.dt_max.max(dt);
+        let check = self.check_state();
+        let t4 = Instant::now();
+        self.timers.neighbours += (t1 - t0).as_secs_f64();
+        self.timers.soil_strain_stress += (t2 - t1).as_secs_f64();
+        self.timers.soil_momentum += (t3 - t2).as_secs_f64();
+        self.timers.integrate += (t4 - t3).as_secs_f64();
+        check.map(|_| dt)
+    }
+
+    fn check_state(&self) -> Result<(), Breakdown> {
+        let s = &self.soil;
+        let finite = s
+            .position
+            .iter()
+            .zip(&s.velocity)
+            .all(|(x, v)| x.iter().chain(v.iter()).all(|c| c.is_finite()))
+            && s.stress.iter().all(|m| m.iter().all(|c| c.is_finite()));
+        if !finite || !self.max_acceleration.is_finite() {
+            return Err(Breakdown::NotFinite { step: self.steps });
+        }
+        let (lo, hi) = self.domain;
+        let lost = s
+            .position
+            .iter()
+            .filter(|x| x.x < lo.x || x.y < lo.y || x.x > hi.x || x.y > hi.y)
+            .count();
+        if lost > 0 {
+            return Err(Breakdown::ParticlesLost { count: lost });
+        }
+        Ok(())
+    }
+
+    /// Total kinetic energy of the soil (J per metre of thickness).
+    pub fn kinetic_energy(&self) -> f64 {
+        self.soil
+            .mass
+            .iter()
+            .zip(&self.soil.velocity)
+            .map(|(m, v)| 0.5 * m * v.norm_squared())
+            .sum()
+    }
+
+    pub fn max_displacement(&self) -> f64 {
+        self.soil
+            .position
+            .iter()
+            .zip(&self.soil.initial_position)
+            .map(|(x, x0)| (x - x0).norm())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// The region particles may occupy: the bounding box of all particles, widened by its own size
+/// sideways and upwards; below, two spacings under the lowest wall row (a particle there has
+/// gone through the floor), or the box's height when there are no walls.
+fn domain_box(soil: &SoilSet<2>, walls: &WallSet<2>, dx: f64) -> (Vector2<f64>, Vector2<f64>) {
+    let mut lo = Vector2::repeat(f64::INFINITY);
+    let mut hi = Vector2::repeat(f64::NEG_INFINITY);
+    for x in soil.position.iter().chain(&walls.position) {
+        lo = lo.inf(x);
+        hi = hi.sup(x);
+    }
+    let size = hi - lo;
+    let below = if walls.is_empty() { size.y.max(size.x) } else { 2.0 * dx };
+    (
+        Vector2::new(lo.x - size.x, lo.y - below),
+        Vector2::new(hi.x + size.x, hi.y + size.y),
+    )
+}

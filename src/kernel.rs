@@ -1,0 +1,204 @@
+//! Smoothing kernels W(r, h) and their gradients, generic over the dimension `D`.
+//!
+//! Both kernels have compact support of radius 2h.
+//! - Cubic spline (Monaghan & Lattanzio 1985), normalisation 2/(3h), 10/(7πh²), 1/(πh³) in 1, 2, 3D.
+//! - Wendland C2 (Wendland 1995; Dehnen & Aly 2012 for the scaling to support 2h), normalisation
+//!   5/(8h) (1D, the C2 Wendland function of 1D), 7/(4πh²) (2D), 21/(16πh³) (3D).
+//!
+//! With q = r/h, `w(r)` returns W and `dw_dr(r)` returns ∂W/∂r, so that the gradient with respect
+//! to the first particle is ∇_i W_ij = (∂W/∂r) x_ij / r with x_ij = x_i − x_j.
+
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+/// Which kernel a case uses (chosen in the case file).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KernelKind {
+    CubicSpline,
+    WendlandC2,
+}
+
+impl KernelKind {
+    /// Default smoothing length over particle spacing: 1.2 for the cubic spline (as Bui et al. 2008),
+    /// 1.5 for Wendland C2 (at h ≤ 1.3 dx its lattice sums miss unity by a few per cent).
+    pub fn default_h_over_dx(self) -> f64 {
+        match self {
+            KernelKind::CubicSpline => 1.2,
+            KernelKind::WendlandC2 => 1.5,
+        }
+    }
+}
+
+/// A kernel of a given kind and smoothing length in `D` dimensions.
+#[derive(Clone, Copy, Debug)]
+pub struct Kernel<const D: usize> {
+    pub kind: KernelKind,
+    /// Smoothing length h (m).
+    pub h: f64,
+    norm: f64,
+}
+
+impl<const D: usize> Kernel<D> {
+    pub fn new(kind: KernelKind, h: f64) -> Self {
+        assert!((1..=3).contains(&D), "kernels exist for 1, 2 and 3 dimensions");
+        let pi = std::f64::consts::PI;
+        let hd = h.powi(D as i32);
+        let norm = match (kind, D) {
+            (KernelKind::CubicSpline, 1) => 2.0 / (3.0 * h),
+            (KernelKind::CubicSpline, 2) => 10.0 / (7.0 * pi * hd),
+            (KernelKind::CubicSpline, _) => 1.0 / (pi * hd),
+            (KernelKind::WendlandC2, 1) => 5.0 / (8.0 * h),
+            (KernelKind::WendlandC2, 2) => 7.0 / (4.0 * pi * hd),
+            (KernelKind::WendlandC2, _) => 21.0 / (16.0 * pi * hd),
+        };
+        Kernel { kind, h, norm }
+    }
+
+    /// Support radius 2h: W = 0 beyond it.
+    pub fn support(&self) -> f64 {
+        2.0 * self.h
+    }
+
+    /// W(r).
+    pub fn w(&self, r: f64) -> f64 {
+        let q = r / self.h;
+        self.norm
+            * match self.kind {
+                KernelKind::CubicSpline => {
+                    if q < 1.0 {
+                        1.0 - 1.5 * q * q + 0.75 * q * q * q
+                    } else if q < 2.0 {
+                        0.25 * (2.0 - q).powi(3)
+                    } else {
+                        0.0
+                    }
+                }
+                KernelKind::WendlandC2 => {
+                    if q < 2.0 {
+                        let t = 1.0 - 0.5 * q;
+                        if D == 1 {
+                            t.powi(3) * (1.5 * q + 1.0)
+                        } else {
+                            t.powi(4) * (2.0 * q + 1.0)
+                        }
+                    } else {
+                        0.0
+                    }
+                }
+            }
+    }
+
+    /// ∂W/∂r (≤ 0).
+    pub fn dw_dr(&self, r: f64) -> f64 {
+        let q = r / self.h;
+        self.norm / self.h
+            * match self.kind {
+                KernelKind::CubicSpline => {
+                    if q < 1.0 {
+                        -3.0 * q + 2.25 * q * q
+                    } else if q < 2.0 {
+                        -0.75 * (2.0 - q).powi(2)
+                    } else {
+                        0.0
+                    }
+                }
+                KernelKind::WendlandC2 => {
+                    if q < 2.0 {
+                        let t = 1.0 - 0.5 * q;
+                        if D == 1 {
+                            -3.0 * q * t * t
+                        } else {
+                            -5.0 * q * t.powi(3)
+                        }
+                    } else {
+                        0.0
+                    }
+                }
+            }
+    }
+
+    /// ∇_i W_ij for x_ij = x_i − x_j at distance r = |x_ij| (zero at r = 0).
+    #[inline]
+    pub fn grad(&self, x_ij: &SVector<f64, D>, r: f64) -> SVector<f64, D> {
+        if r <= 0.0 {
+            return SVector::zeros();
+        }
+        x_ij * (self.dw_dr(r) / r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix2, Vector2};
+
+    /// Σ_j V_j W_ij and Σ_j V_j (x_j − x_i) ⊗ ∇_i W_ij at the centre of a square lattice.
+    fn lattice_sums(kind: KernelKind, h_over_dx: f64) -> (f64, Matrix2<f64>) {
+        let dx = 0.01;
+        let k = Kernel::<2>::new(kind, h_over_dx * dx);
+        let (mut sum, mut m) = (0.0, Matrix2::zeros());
+        for i in -6..=6 {
+            for j in -6..=6 {
+                let xj = Vector2::new(i as f64 * dx, j as f64 * dx);
+                let x_ij = -xj;
+                let r = x_ij.norm();
+                sum += dx * dx * k.w(r);
+                m += dx * dx * xj * k.grad(&x_ij, r).transpose();
+            }
+        }
+        (sum, m)
+    }
+
+    #[test]
+    fn cubic_spline_lattice_consistency() {
+        let (sum, m) = lattice_sums(KernelKind::CubicSpline, 1.2);
+        assert!((sum - 1.0).abs() < 1e-3, "Σ V W = {sum}");
+        assert!((m - Matrix2::identity()).abs().max() < 0.02, "Σ V x ⊗ ∇W = {m}");
+    }
+
+    #[test]
+    fn wendland_lattice_consistency() {
+        let (sum, m) = lattice_sums(KernelKind::WendlandC2, 1.5);
+        assert!((sum - 1.0).abs() < 0.01, "Σ V W = {sum}");
+        assert!((m - Matrix2::identity()).abs().max() < 0.02, "Σ V x ⊗ ∇W = {m}");
+    }
+
+    #[test]
+    fn wendland_at_small_h_misses_consistency() {
+        // the reason the Wendland default is 1.5 dx
+        let (sum, _) = lattice_sums(KernelKind::WendlandC2, 1.2);
+        assert!((sum - 1.0).abs() > 0.01, "Σ V W = {sum}");
+    }
+
+    #[test]
+    fn gradient_matches_finite_difference() {
+        for kind in [KernelKind::CubicSpline, KernelKind::WendlandC2] {
+            let k = Kernel::<2>::new(kind, 0.012);
+            for r in [0.001, 0.006, 0.0119, 0.0121, 0.02, 0.0239] {
+                let e = 1e-8;
+                let fd = (k.w(r + e) - k.w(r - e)) / (2.0 * e);
+                assert!((fd - k.dw_dr(r)).abs() < 1e-5 * k.w(0.0) / k.h, "{kind:?} r={r}");
+            }
+            assert_eq!(k.w(k.support()), 0.0);
+        }
+    }
+
+    #[test]
+    fn unit_integral_in_one_and_three_dimensions() {
+        for kind in [KernelKind::CubicSpline, KernelKind::WendlandC2] {
+            let k1 = Kernel::<1>::new(kind, 1.0);
+            let k3 = Kernel::<3>::new(kind, 1.0);
+            let n = 20000;
+            let dr = 2.0 / n as f64;
+            let (mut i1, mut i3) = (0.0, 0.0);
+            for s in 0..n {
+                let r = (s as f64 + 0.5) * dr;
+                i1 += 2.0 * k1.w(r) * dr;
+                i3 += 4.0 * std::f64::consts::PI * r * r * k3.w(r) * dr;
+            }
+            assert!((i1 - 1.0).abs() < 1e-6, "{kind:?} 1D {i1}");
+            assert!((i3 - 1.0).abs() < 1e-6, "{kind:?} 3D {i3}");
+        }
+    }
+}

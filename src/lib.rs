@@ -1,0 +1,18 @@
+//! geosph: large-deformation geomechanics with smoothed particle hydrodynamics.
+//!
+//! Data flow of one run: case file → [`scene`] (validated) → [`particles`] (structs of arrays) →
+//! [`neighbours`] (cell grid, neighbour lists) → per-phase physics ([`soil`], with walls from
+//! [`boundary`]) → [`integrate`] (time step, stage order) → [`output`] (VTU/PVD, probes,
+//! summary). [`run`] drives a case from start to end.
+//!
+//! Sign convention: stress tension positive (Bui et al. 2008); SI units throughout.
+
+pub mod boundary;
+pub mod integrate;
+pub mod kernel;
+pub mod neighbours;
+pub mod output;
+pub mod particles;
+pub mod run;
+pub mod scene;
+pub mod soil;

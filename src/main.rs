@@ -1,0 +1,136 @@
+//! The `geosph` command line: run | check | validate | bench.
+
+use clap::{Parser, Subcommand};
+use geosph::run::{run, RunError, RunOptions};
+use geosph::scene::Scene;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "geosph", version, about = "SPH for soil that fails, flows and meets water")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case to its end time.
+    Run {
+        case: PathBuf,
+        /// Output folder (default out/<case stem>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Override one case-file value, e.g. --set time.end=0.5 (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a case file and build its particles; print counts; no run.
+    Check {
+        case: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+const EXIT_BAD_INPUT: u8 = 2;
+const EXIT_RUN_STOPPED: u8 = 3;
+
+fn set_threads(threads: Option<usize>) {
+    if let Some(n) = threads {
+        // the global pool can only be set once; a second call keeps the first setting
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
+    }
+}
+
+fn default_out(case: &Path) -> PathBuf {
+    let stem = case
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "case".into());
+    PathBuf::from("out").join(stem)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run {
+            case,
+            out,
+            threads,
+            set,
+            quiet,
+        } => {
+            set_threads(threads);
+            let scene = match Scene::load(&case, &set) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            };
+            let opts = RunOptions {
+                out_dir: out.unwrap_or_else(|| default_out(&case)),
+                quiet,
+                frames: true,
+            };
+            match run(scene, &opts) {
+                Ok(outcome) => {
+                    let s = &outcome.summary;
+                    eprintln!(
+                        "{}: {} after {} steps, t = {:.4} s, {:.1} s wall; summary in {}",
+                        s.case,
+                        s.exit_reason,
+                        s.steps,
+                        s.sim_time_s,
+                        s.wall_time_s,
+                        opts.out_dir.join("summary.json").display()
+                    );
+                    match outcome.breakdown {
+                        Some(b) => {
+                            eprintln!("error: the run stopped itself: {b}");
+                            ExitCode::from(EXIT_RUN_STOPPED)
+                        }
+                        None => ExitCode::SUCCESS,
+                    }
+                }
+                Err(RunError::Case(e)) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_BAD_INPUT)
+                }
+                Err(RunError::Io(e)) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Check { case, set } => {
+            let sim = Scene::load(&case, &set)
+                .and_then(geosph::integrate::Simulation::new);
+            match sim {
+                Ok(sim) => {
+                    println!("{}: valid", case.display());
+                    println!("  soil particles: {}", sim.soil.len());
+                    println!("  wall particles: {}", sim.walls.len());
+                    println!(
+                        "  spacing {} m, smoothing length {:.4} m, first time step {:.3e} s",
+                        sim.spacing(),
+                        sim.kernel.h,
+                        sim.stable_dt()
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_BAD_INPUT)
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,1140 @@
+//! PNG figures for validation reports.
+//!
+//! Three kinds of figure are provided:
+//!
+//! * [`particle_field`]: particles drawn as squares coloured by a value, with a
+//!   colour bar (viridis colour map) and equal aspect ratio;
+//! * [`shapes_overlay`]: several particle sets in flat colours (e.g. initial and
+//!   final positions) with reference polylines on top and a legend, equal aspect;
+//! * [`line_chart`]: x–y series (lines or markers) with optional log axes and a
+//!   legend.
+//!
+//! Figures are 1200 px wide. Text uses the DejaVu Sans font embedded in the
+//! binary, so no system font libraries are needed.
+
+use std::fmt;
+use std::ops::Range;
+use std::path::Path;
+use std::sync::OnceLock;
+
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::register_font;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+/// An sRGB colour.
+pub type Rgb = (u8, u8, u8);
+
+/// Error raised while rendering or writing a figure.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlotError(String);
+
+impl fmt::Display for PlotError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "plot error: {}", self.0)
+    }
+}
+
+impl std::error::Error for PlotError {}
+
+impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotError {
+    fn from(e: DrawingAreaErrorKind<E>) -> Self {
+        PlotError(e.to_string())
+    }
+}
+
+/// Particles coloured by a scalar value, for [`particle_field`].
+#[derive(Debug, Clone, Copy)]
+pub struct ParticleField<'a> {
+    /// Title drawn above the figure.
+    pub title: &'a str,
+    /// Particle x coordinates (m).
+    pub xs: &'a [f64],
+    /// Particle y coordinates (m).
+    pub ys: &'a [f64],
+    /// Value of each particle; non-finite values are drawn red.
+    pub values: &'a [f64],
+    /// Particle spacing (m): the side of the square drawn for each particle.
+    pub spacing: f64,
+    /// Label of the colour bar, e.g. `"pressure (Pa)"`.
+    pub colour_label: &'a str,
+    /// Colour range; `None` uses the min..max of the finite values.
+    pub range: Option<(f64, f64)>,
+    /// Positions of particles drawn grey under the field (e.g. walls).
+    pub background: &'a [(f64, f64)],
+}
+
+/// A set of particles drawn in one flat colour by [`shapes_overlay`].
+#[derive(Debug, Clone, Copy)]
+pub struct ShapeLayer<'a> {
+    /// Legend label; empty to leave the layer out of the legend.
+    pub label: &'a str,
+    /// Particle x coordinates (m).
+    pub xs: &'a [f64],
+    /// Particle y coordinates (m).
+    pub ys: &'a [f64],
+    pub colour: Rgb,
+    /// Particle spacing (m): the side of the square drawn for each particle.
+    pub spacing: f64,
+}
+
+/// A polyline in data coordinates (m) drawn on top by [`shapes_overlay`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Polyline {
+    /// Legend label; empty to leave the line out of the legend.
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub colour: Rgb,
+    pub dashed: bool,
+}
+
+/// How a [`Series`] is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SeriesStyle {
+    /// Points joined by a solid line.
+    Line,
+    /// Open circles at the points, not joined.
+    Markers,
+}
+
+/// One data series of a [`line_chart`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Legend label; empty to leave the series out of the legend.
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub colour: Rgb,
+    pub style: SeriesStyle,
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+type MetreChart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+const FONT: &str = "sans-serif";
+const TITLE_SIZE: u32 = 26;
+const DESC_SIZE: u32 = 20;
+const TICK_SIZE: u32 = 16;
+const LEGEND_SIZE: u32 = 18;
+
+/// Width of every figure (px).
+const WIDTH: u32 = 1200;
+/// Height of a line chart (px).
+const CHART_HEIGHT: u32 = 800;
+/// Height of the title strip (px).
+const TITLE_H: u32 = 50;
+/// Margin around each chart (px).
+const MARGIN: u32 = 20;
+/// Space for the x tick labels and axis label (px).
+const X_AREA: u32 = 70;
+/// Space for the y tick labels and axis label (px).
+const Y_AREA: u32 = 100;
+/// Limits on the plot height of equal-aspect figures (px).
+const MIN_PLOT_H: f64 = 200.0;
+const MAX_PLOT_H: f64 = 1400.0;
+/// Colour bar: gap to the plot, bar width, space for its tick labels and for
+/// all its labels (px).
+const BAR_GAP: u32 = 20;
+const BAR_W: u32 = 30;
+const BAR_TICK_LABELS: u32 = 80;
+const BAR_LABELS: u32 = BAR_TICK_LABELS + DESC_SIZE + 20;
+const BAR_SIDE: u32 = BAR_GAP + BAR_W + BAR_LABELS;
+/// Legend: padding, sample width, row height and widest allowed (px).
+const LEGEND_PAD: u32 = 12;
+const LEGEND_MARK: u32 = 30;
+const LEGEND_ROW: u32 = 28;
+const LEGEND_MAX: u32 = 400;
+
+const BACKGROUND_GREY: RGBColor = RGBColor(170, 170, 170);
+const BAD_VALUE: RGBColor = RGBColor(255, 0, 0);
+
+/// Viridis sampled at 9 evenly spaced points, interpolated linearly.
+const VIRIDIS: [Rgb; 9] = [
+    (68, 1, 84),
+    (71, 44, 122),
+    (59, 82, 139),
+    (44, 114, 142),
+    (33, 145, 140),
+    (40, 174, 128),
+    (94, 201, 98),
+    (173, 220, 48),
+    (253, 231, 37),
+];
+
+/// Writes a particle field coloured by `field.values` to a PNG at `path`.
+pub fn particle_field(path: impl AsRef<Path>, field: &ParticleField) -> Result<(), PlotError> {
+    let n = field.xs.len();
+    if field.ys.len() != n || field.values.len() != n {
+        return Err(PlotError(format!(
+            "particle_field: {} x, {} y and {} values",
+            n,
+            field.ys.len(),
+            field.values.len()
+        )));
+    }
+    check_spacing(field.spacing)?;
+    let half = 0.5 * field.spacing;
+    let mut bounds = Bounds::EMPTY;
+    for (&x, &y) in field.xs.iter().zip(field.ys) {
+        bounds.include_square(x, y, half);
+    }
+    for &(x, y) in field.background {
+        bounds.include_square(x, y, half);
+    }
+    let (lo, hi) = colour_range(field.range, field.values)?;
+
+    ensure_font()?;
+    let frame = bounds.equal_aspect_frame(BAR_SIDE)?;
+    let root = BitMapBackend::new(path.as_ref(), (WIDTH, frame.height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    draw_title(&root, field.title)?;
+    let (_, body) = root.split_vertically(TITLE_H);
+    let (main, side) = body.split_horizontally(WIDTH - BAR_SIDE);
+    let chart = metre_chart(&main, &frame)?;
+
+    let grey = field
+        .background
+        .iter()
+        .map(|&(x, y)| (x, y, BACKGROUND_GREY));
+    draw_squares(&root, &chart, grey, half)?;
+    let coloured = field.xs.iter().zip(field.ys).zip(field.values);
+    let coloured = coloured.map(|((&x, &y), &v)| {
+        let colour = if v.is_finite() {
+            viridis((v - lo) / (hi - lo))
+        } else {
+            BAD_VALUE
+        };
+        (x, y, colour)
+    });
+    draw_squares(&root, &chart, coloured, half)?;
+    colour_bar(&root, &side, lo..hi, field.colour_label)?;
+    root.present()?;
+    Ok(())
+}
+
+/// Writes particle sets (drawn in order, first at the bottom) and polylines on
+/// top of them, with a legend and equal aspect ratio, to a PNG at `path`.
+pub fn shapes_overlay(
+    path: impl AsRef<Path>,
+    title: &str,
+    layers: &[ShapeLayer],
+    lines: &[Polyline],
+) -> Result<(), PlotError> {
+    let mut bounds = Bounds::EMPTY;
+    for layer in layers {
+        if layer.xs.len() != layer.ys.len() {
+            return Err(PlotError(format!(
+                "shapes_overlay: layer '{}' has {} x and {} y",
+                layer.label,
+                layer.xs.len(),
+                layer.ys.len()
+            )));
+        }
+        check_spacing(layer.spacing)?;
+        for (&x, &y) in layer.xs.iter().zip(layer.ys) {
+            bounds.include_square(x, y, 0.5 * layer.spacing);
+        }
+    }
+    for &(x, y) in lines.iter().flat_map(|l| &l.points) {
+        bounds.include_point(x, y);
+    }
+    let layer_entries = layers
+        .iter()
+        .map(|l| (l.label, rgb(l.colour), Mark::Square));
+    let line_entries = lines.iter().map(|l| {
+        let mark = Mark::Line { dashed: l.dashed };
+        (l.label.as_str(), rgb(l.colour), mark)
+    });
+    let entries = legend_entries(layer_entries.chain(line_entries));
+
+    ensure_font()?;
+    let side_w = legend_width(&entries)?;
+    let frame = bounds.equal_aspect_frame(side_w)?;
+    let root = BitMapBackend::new(path.as_ref(), (WIDTH, frame.height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    draw_title(&root, title)?;
+    let (_, body) = root.split_vertically(TITLE_H);
+    let (main, side) = body.split_horizontally(WIDTH - side_w);
+    let mut chart = metre_chart(&main, &frame)?;
+
+    for layer in layers {
+        let colour = rgb(layer.colour);
+        let squares = layer.xs.iter().zip(layer.ys).map(|(&x, &y)| (x, y, colour));
+        draw_squares(&root, &chart, squares, 0.5 * layer.spacing)?;
+    }
+    for line in lines {
+        let style = rgb(line.colour).stroke_width(3);
+        let points = finite_points(&line.points, false, false);
+        if line.dashed {
+            chart.draw_series(DashedLineSeries::new(points, 12, 8, style))?;
+        } else {
+            chart.draw_series(LineSeries::new(points, style))?;
+        }
+    }
+    draw_legend(&root, &side, &entries)?;
+    root.present()?;
+    Ok(())
+}
+
+/// Writes an x–y chart of `series` to a PNG at `path`. On a log axis, points
+/// with a non-positive coordinate on that axis are left out; non-finite
+/// points are always left out.
+pub fn line_chart(
+    path: impl AsRef<Path>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    log_x: bool,
+    log_y: bool,
+) -> Result<(), PlotError> {
+    let data: Vec<(&Series, Vec<(f64, f64)>)> = series
+        .iter()
+        .map(|s| (s, finite_points(&s.points, log_x, log_y)))
+        .collect();
+    let mut bounds = Bounds::EMPTY;
+    for &(x, y) in data.iter().flat_map(|(_, p)| p) {
+        bounds.include_point(x, y);
+    }
+    let entries = legend_entries(series.iter().map(|s| {
+        let mark = match s.style {
+            SeriesStyle::Line => Mark::Line { dashed: false },
+            SeriesStyle::Markers => Mark::Circle,
+        };
+        (s.label.as_str(), rgb(s.colour), mark)
+    }));
+
+    ensure_font()?;
+    let side_w = legend_width(&entries)?;
+    let root = BitMapBackend::new(path.as_ref(), (WIDTH, CHART_HEIGHT)).into_drawing_area();
+    root.fill(&WHITE)?;
+    draw_title(&root, title)?;
+    let (_, body) = root.split_vertically(TITLE_H);
+    let (main, side) = body.split_horizontally(WIDTH - side_w);
+
+    let x_range = padded_range(bounds.x, log_x);
+    let y_range = padded_range(bounds.y, log_y);
+    let x_format = tick_formatter(&x_range, log_x);
+    let y_format = tick_formatter(&y_range, log_y);
+    let (x, y) = ((x_label, &*x_format), (y_label, &*y_format));
+    match (log_x, log_y) {
+        (false, false) => draw_xy(&main, Axis::new(x_range, x), Axis::new(y_range, y), &data)?,
+        (true, false) => {
+            let x_axis = Axis::new(x_range.log_scale(), x);
+            draw_xy(&main, x_axis, Axis::new(y_range, y), &data)?
+        }
+        (false, true) => {
+            let y_axis = Axis::new(y_range.log_scale(), y);
+            draw_xy(&main, Axis::new(x_range, x), y_axis, &data)?
+        }
+        (true, true) => {
+            let x_axis = Axis::new(x_range.log_scale(), x);
+            draw_xy(&main, x_axis, Axis::new(y_range.log_scale(), y), &data)?
+        }
+    }
+    draw_legend(&root, &side, &entries)?;
+    root.present()?;
+    Ok(())
+}
+
+/// Registers the embedded font with plotters, once per process.
+fn ensure_font() -> Result<(), PlotError> {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok());
+    if ok {
+        Ok(())
+    } else {
+        Err(PlotError("the embedded font could not be loaded".into()))
+    }
+}
+
+fn check_spacing(spacing: f64) -> Result<(), PlotError> {
+    if spacing.is_finite() && spacing >= 0.0 {
+        Ok(())
+    } else {
+        Err(PlotError(format!("invalid particle spacing {spacing}")))
+    }
+}
+
+fn rgb((r, g, b): Rgb) -> RGBColor {
+    RGBColor(r, g, b)
+}
+
+/// The viridis colour at `t` in 0..=1 (clamped).
+fn viridis(t: f64) -> RGBColor {
+    let last = VIRIDIS.len() - 1;
+    let s = t.clamp(0.0, 1.0) * last as f64;
+    let i = (s.floor() as usize).min(last - 1);
+    let f = s - i as f64;
+    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
+    let mix = |p: u8, q: u8| (p as f64 + f * (q as f64 - p as f64)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// The colour range: the requested one, or min..max of the finite values,
+/// widened when it is empty.
+fn colour_range(range: Option<(f64, f64)>, values: &[f64]) -> Result<(f64, f64), PlotError> {
+    let (lo, hi) = match range {
+        Some((lo, hi)) if !(lo.is_finite() && hi.is_finite() && lo <= hi) => {
+            return Err(PlotError(format!("invalid colour range {lo}..{hi}")));
+        }
+        Some(r) => r,
+        None => {
+            let mut e = Extent::EMPTY;
+            values.iter().for_each(|&v| e.include(v));
+            if e.is_empty() {
+                (0.0, 1.0)
+            } else {
+                (e.lo, e.hi)
+            }
+        }
+    };
+    if lo < hi {
+        Ok((lo, hi))
+    } else {
+        let d = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+        Ok((lo - d, hi + d))
+    }
+}
+
+/// A closed interval of finite values; empty while `lo > hi`.
+#[derive(Debug, Clone, Copy)]
+struct Extent {
+    lo: f64,
+    hi: f64,
+}
+
+impl Extent {
+    const EMPTY: Extent = Extent {
+        lo: f64::INFINITY,
+        hi: f64::NEG_INFINITY,
+    };
+
+    fn include(&mut self, v: f64) {
+        if v.is_finite() {
+            self.lo = self.lo.min(v);
+            self.hi = self.hi.max(v);
+        }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.lo > self.hi
+    }
+
+    fn centre(&self) -> f64 {
+        0.5 * (self.lo + self.hi)
+    }
+
+    fn width(&self) -> f64 {
+        self.hi - self.lo
+    }
+}
+
+/// Data bounds of a figure.
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
+    x: Extent,
+    y: Extent,
+}
+
+/// Image height and axis ranges of an equal-aspect figure.
+struct Frame {
+    height: u32,
+    x: Range<f64>,
+    y: Range<f64>,
+}
+
+impl Bounds {
+    const EMPTY: Bounds = Bounds {
+        x: Extent::EMPTY,
+        y: Extent::EMPTY,
+    };
+
+    /// Includes a finite point.
+    fn include_point(&mut self, x: f64, y: f64) {
+        self.include_square(x, y, 0.0);
+    }
+
+    /// Includes the square of half side `half` centred on a finite point.
+    fn include_square(&mut self, x: f64, y: f64, half: f64) {
+        if x.is_finite() && y.is_finite() {
+            self.x.include(x - half);
+            self.x.include(x + half);
+            self.y.include(y - half);
+            self.y.include(y + half);
+        }
+    }
+
+    /// Chooses the image height and axis ranges so that one metre spans the
+    /// same number of pixels in x and y, leaving `side` px on the right.
+    fn equal_aspect_frame(&self, side: u32) -> Result<Frame, PlotError> {
+        if self.x.is_empty() {
+            return Err(PlotError("nothing to plot: no finite positions".into()));
+        }
+        let plot_w = f64::from(WIDTH - side - 2 * MARGIN - Y_AREA);
+        let pad = 0.02 * self.x.width().max(self.y.width());
+        let (dx, dy) = if pad > 0.0 {
+            (self.x.width() + 2.0 * pad, self.y.width() + 2.0 * pad)
+        } else {
+            (1.0, 1.0)
+        };
+        let plot_h = (plot_w * dy / dx).clamp(MIN_PLOT_H, MAX_PLOT_H).round();
+        let metres_per_px = (dx / plot_w).max(dy / plot_h);
+        let (hx, hy) = (0.5 * metres_per_px * plot_w, 0.5 * metres_per_px * plot_h);
+        let (cx, cy) = (self.x.centre(), self.y.centre());
+        Ok(Frame {
+            height: TITLE_H + 2 * MARGIN + X_AREA + plot_h as u32,
+            x: cx - hx..cx + hx,
+            y: cy - hy..cy + hy,
+        })
+    }
+}
+
+fn font(size: u32) -> TextStyle<'static> {
+    (FONT, size).into_font().color(&BLACK)
+}
+
+fn draw_title(root: &Area, title: &str) -> Result<(), PlotError> {
+    let style = font(TITLE_SIZE).pos(Pos::new(HPos::Center, VPos::Center));
+    let centre = ((WIDTH / 2) as i32, (TITLE_H / 2) as i32);
+    root.draw_text(title, &style, centre)?;
+    Ok(())
+}
+
+/// Builds the chart of an equal-aspect figure and draws its axes in metres.
+fn metre_chart<'a, 'b>(area: &'a Area<'b>, frame: &Frame) -> Result<MetreChart<'a, 'b>, PlotError> {
+    let mut chart = ChartBuilder::on(area)
+        .margin(MARGIN)
+        .x_label_area_size(X_AREA)
+        .y_label_area_size(Y_AREA)
+        .build_cartesian_2d(frame.x.clone(), frame.y.clone())?;
+    let x_format = tick_formatter(&frame.x, false);
+    let y_format = tick_formatter(&frame.y, false);
+    let plot_h = frame.height - TITLE_H - 2 * MARGIN - X_AREA;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_labels(10)
+        .y_labels((plot_h / 40).max(3) as usize)
+        .x_label_formatter(&*x_format)
+        .y_label_formatter(&*y_format)
+        .label_style(font(TICK_SIZE))
+        .axis_desc_style(font(DESC_SIZE))
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .draw()?;
+    Ok(chart)
+}
+
+/// Draws axis-aligned squares of half side `half` (m), at least one pixel wide,
+/// centred on the given points.
+fn draw_squares(
+    root: &Area,
+    chart: &MetreChart,
+    squares: impl Iterator<Item = (f64, f64, RGBColor)>,
+    half: f64,
+) -> Result<(), PlotError> {
+    for (x, y, colour) in squares {
+        if !(x.is_finite() && y.is_finite()) {
+            continue;
+        }
+        let (x0, y1) = chart.backend_coord(&(x - half, y - half));
+        let (x1, y0) = chart.backend_coord(&(x + half, y + half));
+        let corners = [(x0, y0), (x1.max(x0 + 1), y1.max(y0 + 1))];
+        root.draw(&Rectangle::new(corners, colour.filled()))?;
+    }
+    Ok(())
+}
+
+/// Draws a vertical colour bar for `range` with its label in `area`, aligned
+/// with the plot of [`metre_chart`].
+fn colour_bar(root: &Area, area: &Area, range: Range<f64>, label: &str) -> Result<(), PlotError> {
+    let format = tick_formatter(&range, false);
+    let mut bar = ChartBuilder::on(area)
+        .margin_top(MARGIN)
+        .margin_bottom(MARGIN + X_AREA)
+        .margin_left(BAR_GAP)
+        .set_label_area_size(LabelAreaPosition::Right, BAR_LABELS)
+        .build_cartesian_2d(0.0..1.0, range)?;
+    let (xs, ys) = bar.plotting_area().get_pixel_range();
+    let h = f64::from(ys.end - ys.start);
+    let tick_count = ((ys.end - ys.start) / 60).clamp(4, 12) as usize;
+    for py in ys.clone() {
+        let t = 1.0 - (f64::from(py - ys.start) + 0.5) / h;
+        let row = [(xs.start, py), (xs.end, py + 1)];
+        root.draw(&Rectangle::new(row, viridis(t).filled()))?;
+    }
+    bar.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(tick_count)
+        .set_all_tick_mark_size(6)
+        .y_label_formatter(&*format)
+        .label_style(font(TICK_SIZE))
+        .draw()?;
+    let outline = [(xs.start, ys.start), (xs.end - 1, ys.end - 1)];
+    root.draw(&Rectangle::new(outline, BLACK.stroke_width(1)))?;
+    let style = font(DESC_SIZE)
+        .transform(FontTransform::Rotate270)
+        .pos(Pos::new(HPos::Center, VPos::Top));
+    let at = (xs.end + BAR_TICK_LABELS as i32, (ys.start + ys.end) / 2);
+    root.draw_text(label, &style, at)?;
+    Ok(())
+}
+
+/// One axis of a [`line_chart`]: its coordinate spec, label and tick format.
+struct Axis<'a, S> {
+    spec: S,
+    label: &'a str,
+    format: &'a dyn Fn(&f64) -> String,
+}
+
+impl<'a, S> Axis<'a, S> {
+    fn new(spec: S, (label, format): (&'a str, &'a dyn Fn(&f64) -> String)) -> Self {
+        Axis {
+            spec,
+            label,
+            format,
+        }
+    }
+}
+
+fn draw_xy<X, Y>(
+    area: &Area,
+    x: Axis<X>,
+    y: Axis<Y>,
+    data: &[(&Series, Vec<(f64, f64)>)],
+) -> Result<(), PlotError>
+where
+    X: AsRangedCoord<Value = f64>,
+    Y: AsRangedCoord<Value = f64>,
+    X::CoordDescType: ValueFormatter<f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    let mut chart = ChartBuilder::on(area)
+        .margin(MARGIN)
+        .x_label_area_size(X_AREA)
+        .y_label_area_size(Y_AREA)
+        .build_cartesian_2d(x.spec, y.spec)?;
+    chart
+        .configure_mesh()
+        .x_labels(12)
+        .y_labels(12)
+        .max_light_lines(4)
+        .x_label_formatter(x.format)
+        .y_label_formatter(y.format)
+        .label_style(font(TICK_SIZE))
+        .axis_desc_style(font(DESC_SIZE))
+        .x_desc(x.label)
+        .y_desc(y.label)
+        .draw()?;
+    for (series, points) in data {
+        let colour = rgb(series.colour);
+        match series.style {
+            SeriesStyle::Line => {
+                chart.draw_series(LineSeries::new(
+                    points.iter().copied(),
+                    colour.stroke_width(2),
+                ))?;
+            }
+            SeriesStyle::Markers => {
+                let style = colour.stroke_width(2);
+                chart.draw_series(points.iter().map(|&p| Circle::new(p, 5, style)))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The finite points, also positive in x (y) when `log_x` (`log_y`).
+fn finite_points(points: &[(f64, f64)], log_x: bool, log_y: bool) -> Vec<(f64, f64)> {
+    let keep = |v: f64, log: bool| v.is_finite() && (!log || v > 0.0);
+    points
+        .iter()
+        .copied()
+        .filter(|&(x, y)| keep(x, log_x) && keep(y, log_y))
+        .collect()
+}
+
+/// The axis range of a line chart: the data extent with a small margin.
+fn padded_range(e: Extent, log: bool) -> Range<f64> {
+    match (e.is_empty(), log) {
+        (true, false) => 0.0..1.0,
+        (true, true) => 1.0..10.0,
+        (false, false) => {
+            let pad = if e.lo < e.hi {
+                0.03 * e.width()
+            } else if e.lo == 0.0 {
+                1.0
+            } else {
+                0.1 * e.lo.abs()
+            };
+            e.lo - pad..e.hi + pad
+        }
+        (false, true) => {
+            let factor = if e.lo < e.hi {
+                (e.hi / e.lo).powf(0.03)
+            } else {
+                2.0
+            };
+            e.lo / factor..e.hi * factor
+        }
+    }
+}
+
+/// Tick label format for an axis showing `range`.
+fn tick_formatter(range: &Range<f64>, log: bool) -> Box<dyn Fn(&f64) -> String> {
+    if log {
+        return Box::new(|&v: &f64| {
+            let a = v.abs();
+            if (1e-3..1e4).contains(&a) {
+                let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+                trim_fraction(&format!("{v:.decimals$}"))
+            } else {
+                scientific(v)
+            }
+        });
+    }
+    let span = range.end - range.start;
+    let magnitude = if span > 0.0 {
+        span.log10().floor() as i32
+    } else {
+        0
+    };
+    Box::new(move |&v: &f64| {
+        if v.abs() < 1e-9 * span {
+            "0".to_string()
+        } else if !(-4..5).contains(&magnitude) {
+            scientific(v)
+        } else {
+            let decimals = (2 - magnitude).max(0) as usize;
+            trim_fraction(&format!("{v:.decimals$}"))
+        }
+    })
+}
+
+fn trim_fraction(s: &str) -> String {
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s.to_string()
+    }
+}
+
+/// `v` with three significant digits, e.g. `1.5e4`.
+fn scientific(v: f64) -> String {
+    let s = format!("{v:.2e}");
+    match s.split_once('e') {
+        Some((mantissa, exponent)) => format!("{}e{}", trim_fraction(mantissa), exponent),
+        None => s,
+    }
+}
+
+/// The sample drawn next to a legend label.
+#[derive(Debug, Clone, Copy)]
+enum Mark {
+    Square,
+    Line { dashed: bool },
+    Circle,
+}
+
+struct LegendEntry<'a> {
+    label: &'a str,
+    colour: RGBColor,
+    mark: Mark,
+}
+
+fn legend_entries<'a>(
+    items: impl Iterator<Item = (&'a str, RGBColor, Mark)>,
+) -> Vec<LegendEntry<'a>> {
+    items
+        .filter(|(label, _, _)| !label.is_empty())
+        .map(|(label, colour, mark)| LegendEntry {
+            label,
+            colour,
+            mark,
+        })
+        .collect()
+}
+
+/// Width of the legend strip right of the plot: 0 without entries.
+fn legend_width(entries: &[LegendEntry]) -> Result<u32, PlotError> {
+    if entries.is_empty() {
+        return Ok(0);
+    }
+    let style = font(LEGEND_SIZE);
+    let mut widest = 0;
+    for e in entries {
+        let (w, _) = style
+            .font
+            .box_size(e.label)
+            .map_err(|err| PlotError(format!("text layout failed: {err:?}")))?;
+        widest = widest.max(w);
+    }
+    Ok((widest + LEGEND_MARK + 4 * LEGEND_PAD).min(LEGEND_MAX))
+}
+
+/// Draws the legend at the top of `side`, aligned with the plot top.
+fn draw_legend(root: &Area, side: &Area, entries: &[LegendEntry]) -> Result<(), PlotError> {
+    if entries.is_empty() {
+        return Ok(());
+    }
+    let (x0, _) = side.get_base_pixel();
+    let (w, _) = side.dim_in_pixel();
+    let y0 = (TITLE_H + MARGIN) as i32;
+    let rows = entries.len() as i32;
+    let frame_h = rows * LEGEND_ROW as i32 + LEGEND_PAD as i32;
+    let frame = [(x0, y0), (x0 + w as i32 - LEGEND_PAD as i32, y0 + frame_h)];
+    root.draw(&Rectangle::new(
+        frame,
+        RGBColor(120, 120, 120).stroke_width(1),
+    ))?;
+    let text = font(LEGEND_SIZE).pos(Pos::new(HPos::Left, VPos::Center));
+    let pad = LEGEND_PAD as i32;
+    let mark_w = LEGEND_MARK as i32;
+    for (i, e) in entries.iter().enumerate() {
+        let y = y0 + pad / 2 + i as i32 * LEGEND_ROW as i32 + LEGEND_ROW as i32 / 2;
+        let (left, right) = (x0 + pad, x0 + pad + mark_w);
+        let cx = (left + right) / 2;
+        match e.mark {
+            Mark::Square => {
+                let square = [(cx - 7, y - 7), (cx + 7, y + 7)];
+                root.draw(&Rectangle::new(square, e.colour.filled()))?;
+            }
+            Mark::Line { dashed: false } => {
+                root.draw(&PathElement::new(
+                    vec![(left, y), (right, y)],
+                    e.colour.stroke_width(3),
+                ))?;
+            }
+            Mark::Line { dashed: true } => {
+                for start in [left, left + 11, left + 22] {
+                    let dash = vec![(start, y), (start + 8, y)];
+                    root.draw(&PathElement::new(dash, e.colour.stroke_width(3)))?;
+                }
+            }
+            Mark::Circle => {
+                root.draw(&Circle::new((cx, y), 5, e.colour.stroke_width(2)))?;
+            }
+        }
+        root.draw_text(e.label, &text, (right + pad, y))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    /// A fixed path per test under the temp dir, overwritten on each run.
+    fn temp_png(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join("geosph-plot-tests");
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    fn read_rgb(path: &Path) -> image::RgbImage {
+        image::open(path).expect("PNG decodes").to_rgb8()
+    }
+
+    fn viridis_rgb(t: f64) -> image::Rgb<u8> {
+        let RGBColor(r, g, b) = viridis(t);
+        image::Rgb([r, g, b])
+    }
+
+    /// Bounding box (x0, y0, x1, y1, inclusive) and centroid of the pixels of
+    /// `colour` with x < `x_max`.
+    fn patch(img: &image::RgbImage, colour: image::Rgb<u8>, x_max: u32) -> ([u32; 4], (f64, f64)) {
+        let mut bbox = [u32::MAX, u32::MAX, 0, 0];
+        let (mut sx, mut sy, mut n) = (0.0, 0.0, 0.0);
+        for (x, y, p) in img.enumerate_pixels() {
+            if x < x_max && *p == colour {
+                bbox = [
+                    bbox[0].min(x),
+                    bbox[1].min(y),
+                    bbox[2].max(x),
+                    bbox[3].max(y),
+                ];
+                (sx, sy, n) = (sx + f64::from(x), sy + f64::from(y), n + 1.0);
+            }
+        }
+        assert!(n > 0.0, "no pixel of colour {colour:?}");
+        (bbox, (sx / n, sy / n))
+    }
+
+    #[test]
+    fn colour_map_ends_and_clamping() {
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+        assert_eq!(viridis(-3.0), viridis(0.0));
+        assert_eq!(viridis(7.0), viridis(1.0));
+        assert_eq!(viridis(0.5), RGBColor(33, 145, 140));
+    }
+
+    #[test]
+    fn tick_labels_are_short() {
+        let f = tick_formatter(&(0.0..4.0), false);
+        assert_eq!(f(&0.5), "0.5");
+        assert_eq!(f(&2.0), "2");
+        assert_eq!(f(&1e-17), "0");
+        let f = tick_formatter(&(0.0..2e5), false);
+        assert_eq!(f(&150000.0), "1.5e5");
+        let f = tick_formatter(&(1e-6..1.0), true);
+        assert_eq!(f(&0.01), "0.01");
+        assert_eq!(f(&1e-5), "1e-5");
+        assert_eq!(f(&100.0), "100");
+    }
+
+    #[test]
+    fn particle_field_colours_with_equal_aspect() {
+        // 12 x 4 particles of spacing 0.1 m; value i + j is smallest at the
+        // bottom-left particle and largest at the top-right one.
+        let (nx, ny, dx) = (12, 4, 0.1);
+        let (mut xs, mut ys, mut values) = (vec![], vec![], vec![]);
+        for j in 0..ny {
+            for i in 0..nx {
+                xs.push((i as f64 + 0.5) * dx);
+                ys.push((j as f64 + 0.5) * dx);
+                values.push((i + j) as f64);
+            }
+        }
+        let wall: Vec<_> = (0..nx)
+            .map(|i| ((i as f64 + 0.5) * dx, -0.5 * dx))
+            .collect();
+        let path = temp_png("particle_field.png");
+        let field = ParticleField {
+            title: "Known layout: value = i + j",
+            xs: &xs,
+            ys: &ys,
+            values: &values,
+            spacing: dx,
+            colour_label: "i + j (-)",
+            range: None,
+            background: &wall,
+        };
+        particle_field(&path, &field).unwrap();
+        let img = read_rgb(&path);
+        assert_eq!(img.width(), WIDTH);
+
+        let plot_right = WIDTH - BAR_SIDE;
+        let (top_box, top_c) = patch(&img, viridis_rgb(1.0), plot_right);
+        let (bottom_box, bottom_c) = patch(&img, viridis_rgb(0.0), plot_right);
+        for b in [top_box, bottom_box] {
+            let (w, h) = (b[2] - b[0] + 1, b[3] - b[1] + 1);
+            assert!(
+                w > 10 && w.abs_diff(h) <= 1,
+                "particle square is {w} x {h} px"
+            );
+        }
+        // Max right of and above min, 11 x 3 spacings apart, squares one spacing wide.
+        let (dx_px, dy_px) = (top_c.0 - bottom_c.0, bottom_c.1 - top_c.1);
+        assert!(dx_px > 0.0 && dy_px > 0.0);
+        assert!(
+            (dx_px / dy_px - 11.0 / 3.0).abs() < 0.05,
+            "{dx_px} vs {dy_px}"
+        );
+        let side = f64::from(top_box[2] - top_box[0] + 1);
+        assert!((side - dx_px / 11.0).abs() <= 1.5, "{side} vs {dx_px}");
+    }
+
+    #[test]
+    fn particle_field_all_equal_values_use_middle_colour() {
+        let xs = [0.0, 1.0, 2.0];
+        let ys = [0.0, 0.5, 0.0];
+        let values = [3.0; 3];
+        let path = temp_png("particle_field_equal.png");
+        let field = ParticleField {
+            title: "Equal values",
+            xs: &xs,
+            ys: &ys,
+            values: &values,
+            spacing: 0.2,
+            colour_label: "v",
+            range: None,
+            background: &[],
+        };
+        particle_field(&path, &field).unwrap();
+        let img = read_rgb(&path);
+        patch(&img, viridis_rgb(0.5), WIDTH - BAR_SIDE);
+    }
+
+    #[test]
+    fn tiny_particles_are_at_least_one_pixel() {
+        let xs = [0.0, 1000.0];
+        let ys = [0.0, 1.0];
+        let values = [0.0, 1.0];
+        let path = temp_png("particle_field_tiny.png");
+        let field = ParticleField {
+            title: "Tiny",
+            xs: &xs,
+            ys: &ys,
+            values: &values,
+            spacing: 1e-6,
+            colour_label: "v",
+            range: Some((0.0, 1.0)),
+            background: &[],
+        };
+        particle_field(&path, &field).unwrap();
+        let img = read_rgb(&path);
+        patch(&img, viridis_rgb(0.0), WIDTH - BAR_SIDE);
+        patch(&img, viridis_rgb(1.0), WIDTH - BAR_SIDE);
+    }
+
+    #[test]
+    fn bad_input_and_io_errors_are_reported() {
+        let field = ParticleField {
+            title: "",
+            xs: &[0.0, 1.0],
+            ys: &[0.0],
+            values: &[0.0, 1.0],
+            spacing: 0.1,
+            colour_label: "",
+            range: None,
+            background: &[],
+        };
+        assert!(particle_field(temp_png("never.png"), &field).is_err());
+        let field = ParticleField {
+            ys: &[0.0, 1.0],
+            ..field
+        };
+        let missing_dir = temp_png("no-such-dir").join("sub").join("f.png");
+        assert!(particle_field(&missing_dir, &field).is_err());
+        let empty = ParticleField {
+            xs: &[],
+            ys: &[],
+            values: &[],
+            ..field
+        };
+        assert!(particle_field(temp_png("empty.png"), &empty).is_err());
+    }
+
+    #[test]
+    fn shapes_overlay_writes_layers_and_lines() {
+        // A column 0.4 m x 0.8 m collapsing into a heap 1.2 m long.
+        let dx = 0.02;
+        let (mut x0, mut y0, mut x1, mut y1) = (vec![], vec![], vec![], vec![]);
+        for j in 0..40 {
+            for i in 0..20 {
+                x0.push((i as f64 + 0.5) * dx);
+                y0.push((j as f64 + 0.5) * dx);
+            }
+        }
+        for i in 0..60 {
+            let x = (i as f64 + 0.5) * dx;
+            let h = 0.45 * (1.0 - x / 1.2).max(0.0);
+            for j in 0..((h / dx) as usize) {
+                x1.push(x);
+                y1.push((j as f64 + 0.5) * dx);
+            }
+        }
+        let surface: Vec<_> = (0..=12)
+            .map(|i| {
+                let x = 0.1 * i as f64;
+                (x, 0.47 * (1.0 - x / 1.2))
+            })
+            .collect();
+        let grey = (200, 200, 200);
+        let blue = (31, 119, 180);
+        let layers = [
+            ShapeLayer {
+                label: "initial",
+                xs: &x0,
+                ys: &y0,
+                colour: grey,
+                spacing: dx,
+            },
+            ShapeLayer {
+                label: "final (SPH)",
+                xs: &x1,
+                ys: &y1,
+                colour: blue,
+                spacing: dx,
+            },
+        ];
+        let lines = [Polyline {
+            label: "experiment surface".into(),
+            points: surface,
+            colour: (214, 39, 40),
+            dashed: true,
+        }];
+        let path = temp_png("shapes_overlay.png");
+        shapes_overlay(&path, "Column collapse, a = 2", &layers, &lines).unwrap();
+        let img = read_rgb(&path);
+        assert_eq!(img.width(), WIDTH);
+        for c in [grey, blue, (214, 39, 40)] {
+            patch(&img, image::Rgb([c.0, c.1, c.2]), WIDTH);
+        }
+    }
+
+    #[test]
+    fn line_chart_linear_and_log() {
+        let sim: Vec<_> = (0..=100)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                (t, (1.0 - t * t).max(0.0))
+            })
+            .collect();
+        let exp: Vec<_> = (0..=10)
+            .map(|i| (i as f64 * 0.1, 1.0 - (i as f64 * 0.1).powi(2)))
+            .collect();
+        let series = [
+            Series {
+                label: "SPH".into(),
+                points: sim,
+                colour: (31, 119, 180),
+                style: SeriesStyle::Line,
+            },
+            Series {
+                label: "experiment".into(),
+                points: exp,
+                colour: (0, 0, 0),
+                style: SeriesStyle::Markers,
+            },
+        ];
+        let path = temp_png("line_chart.png");
+        line_chart(
+            &path,
+            "Front position",
+            "t (s)",
+            "h (m)",
+            &series,
+            false,
+            false,
+        )
+        .unwrap();
+        let img = read_rgb(&path);
+        assert_eq!((img.width(), img.height()), (WIDTH, CHART_HEIGHT));
+        patch(&img, image::Rgb([31, 119, 180]), WIDTH);
+
+        let err: Vec<_> = (1..=6)
+            .map(|k| {
+                let n = 10f64.powi(k);
+                (n, 0.5 / n.sqrt())
+            })
+            .collect();
+        let series = [Series {
+            label: "L2 error, dx refinement".into(),
+            points: err,
+            colour: (214, 39, 40),
+            style: SeriesStyle::Line,
+        }];
+        let path = temp_png("line_chart_log.png");
+        line_chart(
+            &path,
+            "Convergence",
+            "cost (particle steps)",
+            "error (-)",
+            &series,
+            true,
+            true,
+        )
+        .unwrap();
+        let img = read_rgb(&path);
+        assert_eq!(img.width(), WIDTH);
+        patch(&img, image::Rgb([214, 39, 40]), WIDTH);
+    }
+}

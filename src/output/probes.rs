@@ -1,0 +1,102 @@
+//! Probes: time series written to `probes/<name>.csv` (header row, SI units).
+
+use super::soil_scalar;
+use crate::kernel::Kernel;
+use crate::neighbours::CellGrid;
+use crate::particles::SoilSet;
+use crate::scene::ProbeSpec;
+use nalgebra::Vector2;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// The furthest extent of a particle set along `direction`: the furthest particle centre with at
+/// least 3 neighbours within 1.5 spacings (so lone spray does not count), plus half a spacing.
+pub fn front(points: &[Vector2<f64>], direction: &Vector2<f64>, dx: f64) -> f64 {
+    let d = direction.normalize();
+    let radius = 1.5 * dx;
+    let grid = CellGrid::new(points, radius);
+    let mut best = f64::NEG_INFINITY;
+    for x in points {
+        let along = x.dot(&d);
+        if along <= best {
+            continue;
+        }
+        let mut count = 0;
+        grid.for_each_within(points, x, radius, |_| count += 1);
+        if count > 3 {
+            // the particle itself is among the points found
+            best = along;
+        }
+    }
+    best + 0.5 * dx
+}
+
+/// Shepard interpolation of a soil field at a point: Σ f_j V_j W / Σ V_j W (NaN if no soil near).
+pub fn shepard(soil: &SoilSet<2>, field: &str, point: &Vector2<f64>, kernel: &Kernel<2>) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in 0..soil.len() {
+        let r = (soil.position[i] - point).norm();
+        if r < kernel.support() {
+            let vw = soil.mass[i] / soil.density[i] * kernel.w(r);
+            num += vw * soil_scalar(soil, field, i).unwrap_or(f64::NAN);
+            den += vw;
+        }
+    }
+    if den > 0.0 {
+        num / den
+    } else {
+        f64::NAN
+    }
+}
+
+/// Open probe files of a run.
+pub struct ProbeWriters {
+    probes: Vec<(ProbeSpec, BufWriter<File>)>,
+}
+
+impl ProbeWriters {
+    pub fn create(dir: &Path, specs: &[ProbeSpec]) -> Result<Self, String> {
+        if specs.is_empty() {
+            return Ok(ProbeWriters { probes: vec![] });
+        }
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        let mut probes = Vec::new();
+        for spec in specs {
+            let path = dir.join(format!("{}.csv", spec.name()));
+            let mut w = BufWriter::new(
+                File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?,
+            );
+            let column = match spec {
+                ProbeSpec::Front { .. } => "x",
+                ProbeSpec::FieldAt { field, .. } => field,
+            };
+            writeln!(w, "t,{column}").map_err(|e| e.to_string())?;
+            probes.push((spec.clone(), w));
+        }
+        Ok(ProbeWriters { probes })
+    }
+
+    /// Samples every probe at time `t`.
+    pub fn sample(&mut self, t: f64, soil: &SoilSet<2>, kernel: &Kernel<2>, dx: f64) -> Result<(), String> {
+        for (spec, w) in &mut self.probes {
+            let value = match spec {
+                ProbeSpec::Front { direction, .. } => {
+                    front(&soil.position, &Vector2::new(direction[0], direction[1]), dx)
+                }
+                ProbeSpec::FieldAt { field, point, .. } => {
+                    shepard(soil, field, &Vector2::new(point[0], point[1]), kernel)
+                }
+            };
+            writeln!(w, "{t:.6e},{value:.9e}").map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+
+    pub fn flush(&mut self) -> Result<(), String> {
+        for (_, w) in &mut self.probes {
+            w.flush().map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+}

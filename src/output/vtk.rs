@@ -1,0 +1,147 @@
+//! VTU files (one per particle set per frame, written with vtkio as base64 binary XML, one
+//! vertex cell per particle so ParaView draws points directly) and the PVD collection that
+//! ParaView opens as an animation (hand-written: vtkio has no PVD support).
+
+use super::soil_scalar;
+use crate::particles::{SoilSet, WallSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use vtkio::model::*;
+
+fn points(xs: impl Iterator<Item = [f64; 2]>) -> IOBuffer {
+    let flat: Vec<f64> = xs.flat_map(|p| [p[0], p[1], 0.0]).collect();
+    IOBuffer::F64(flat)
+}
+
+fn vertex_cells(n: usize) -> Cells {
+    Cells {
+        cell_verts: VertexNumbers::XML {
+            connectivity: (0..n as u64).collect(),
+            offsets: (1..=n as u64).collect(),
+        },
+        types: vec![CellType::Vertex; n],
+    }
+}
+
+fn scalar(name: &str, data: Vec<f64>) -> Attribute {
+    Attribute::scalars(name, 1).with_data(data)
+}
+
+fn vector(name: &str, data: impl Iterator<Item = [f64; 2]>) -> Attribute {
+    Attribute::vectors(name).with_data(data.flat_map(|v| [v[0], v[1], 0.0]).collect::<Vec<f64>>())
+}
+
+fn write_vtu(path: &Path, title: &str, piece: UnstructuredGridPiece) -> Result<(), String> {
+    let vtk = Vtk {
+        version: Version::new_xml(1, 0),
+        title: title.to_string(),
+        byte_order: ByteOrder::LittleEndian,
+        data: DataSet::inline(piece),
+        file_path: None,
+    };
+    vtk.export(path)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// Writes the soil set with the fields of CONTRACT.md.
+pub fn write_soil(path: &Path, soil: &SoilSet<2>) -> Result<(), String> {
+    let n = soil.len();
+    let field = |name: &str| (0..n).map(|i| soil_scalar(soil, name, i).unwrap_or(0.0)).collect();
+    let mut attributes = vec![
+        vector("velocity", soil.velocity.iter().map(|v| [v.x, v.y])),
+        vector(
+            "displacement",
+            soil.position
+                .iter()
+                .zip(&soil.initial_position)
+                .map(|(x, x0)| [x.x - x0.x, x.y - x0.y]),
+        ),
+    ];
+    for name in [
+        "stress_xx",
+        "stress_yy",
+        "stress_xy",
+        "stress_zz",
+        "mean_stress",
+        "sqrt_j2",
+        "plastic_strain",
+        "density",
+    ] {
+        attributes.push(scalar(name, field(name)));
+    }
+    attributes.push(Attribute::scalars("id", 1).with_data(soil.id.clone()));
+    attributes.push(
+        Attribute::scalars("material", 1)
+            .with_data(soil.material.iter().map(|&m| m as u32).collect::<Vec<u32>>()),
+    );
+    let piece = UnstructuredGridPiece {
+        points: points(soil.position.iter().map(|x| [x.x, x.y])),
+        cells: vertex_cells(n),
+        data: Attributes {
+            point: attributes,
+            cell: vec![],
+        },
+    };
+    write_vtu(path, "soil", piece)
+}
+
+/// Writes the wall set (position, extrapolated stress, normal, id).
+pub fn write_walls(path: &Path, walls: &WallSet<2>) -> Result<(), String> {
+    let n = walls.len();
+    let comp = |a: usize, b: usize| walls.stress.iter().map(|s| s[(a, b)]).collect();
+    let piece = UnstructuredGridPiece {
+        points: points(walls.position.iter().map(|x| [x.x, x.y])),
+        cells: vertex_cells(n),
+        data: Attributes {
+            point: vec![
+                vector("normal", walls.normal.iter().map(|v| [v.x, v.y])),
+                scalar("stress_xx", comp(0, 0)),
+                scalar("stress_yy", comp(1, 1)),
+                scalar("stress_xy", comp(0, 1)),
+                scalar("stress_zz", comp(2, 2)),
+                Attribute::scalars("id", 1).with_data(walls.id.clone()),
+            ],
+            cell: vec![],
+        },
+    };
+    write_vtu(path, "wall", piece)
+}
+
+/// The PVD collection: one entry per frame and particle set, rewritten after every frame so
+/// that a run stopped early still opens.
+pub struct Series {
+    path: PathBuf,
+    entries: Vec<(f64, usize, String, String)>,
+}
+
+impl Series {
+    pub fn new(path: PathBuf) -> Self {
+        Series {
+            path,
+            entries: Vec::new(),
+        }
+    }
+
+    /// Adds `file` (relative to the PVD's folder) for particle set `name` (part `part`) at `time`.
+    pub fn add(&mut self, time: f64, part: usize, name: &str, file: &str) {
+        self.entries
+            .push((time, part, name.to_string(), file.to_string()));
+    }
+
+    pub fn write(&self) -> Result<(), String> {
+        let mut text = String::from(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+        );
+        for (t, part, name, file) in &self.entries {
+            text.push_str(&format!(
+                "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"{part}\" name=\"{name}\" file=\"{file}\"/>\n"
+            ));
+        }
+        text.push_str("  </Collection>\n</VTKFile>\n");
+        let tmp = self.path.with_extension("pvd.tmp");
+        std::fs::File::create(&tmp)
+            .and_then(|mut f| f.write_all(text.as_bytes()))
+            .and_then(|_| std::fs::rename(&tmp, &self.path))
+            .map_err(|e| format!("cannot write {}: {e}", self.path.display()))
+    }
+}

@@ -1,0 +1,151 @@
+//! Particle sets as plain structs of arrays, and their generation from a scene.
+//!
+//! Stress is stored as a full 3×3 tensor even in 2D (plane strain carries σ_zz); sign convention:
+//! tension positive (Bui et al. 2008).
+
+use crate::scene::lattice::{cell_centre, LatticePolygon};
+use crate::scene::{Scene, Slip, WallSpec};
+use nalgebra::{Matrix3, SVector};
+use std::collections::HashSet;
+
+/// Soil particles.
+#[derive(Clone, Debug, Default)]
+pub struct SoilSet<const D: usize> {
+    pub position: Vec<SVector<f64, D>>,
+    /// Positions at the start of the run (displacement = position − initial_position).
+    pub initial_position: Vec<SVector<f64, D>>,
+    pub velocity: Vec<SVector<f64, D>>,
+    pub density: Vec<f64>,
+    pub mass: Vec<f64>,
+    /// Cauchy stress σ (Pa), tension positive.
+    pub stress: Vec<Matrix3<f64>>,
+    /// Accumulated equivalent plastic strain (see `soil::bui2008_drucker_prager`).
+    pub plastic_strain: Vec<f64>,
+    /// Index into the scene's material table.
+    pub material: Vec<u16>,
+    pub id: Vec<u32>,
+}
+
+impl<const D: usize> SoilSet<D> {
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+}
+
+/// Fixed wall particles. Each knows its wall face: the unit normal into the domain and its own
+/// distance behind the face (for Morris et al. 1997 velocity extrapolation).
+#[derive(Clone, Debug, Default)]
+pub struct WallSet<const D: usize> {
+    pub position: Vec<SVector<f64, D>>,
+    pub normal: Vec<SVector<f64, D>>,
+    pub face_distance: Vec<f64>,
+    pub slip: Vec<Slip>,
+    /// Stress extrapolated from the neighbouring soil each step.
+    pub stress: Vec<Matrix3<f64>>,
+    pub id: Vec<u32>,
+}
+
+impl<const D: usize> WallSet<D> {
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    fn push(&mut self, x: SVector<f64, D>, n: SVector<f64, D>, d: f64, slip: Slip) {
+        self.id.push(self.position.len() as u32);
+        self.position.push(x);
+        self.normal.push(n);
+        self.face_distance.push(d);
+        self.slip.push(slip);
+        self.stress.push(Matrix3::zeros());
+    }
+}
+
+fn vec2(p: [f64; 2]) -> SVector<f64, 2> {
+    SVector::<f64, 2>::new(p[0], p[1])
+}
+
+/// Lays the soil bodies on the lattice (a cell claimed by an earlier body is skipped) with the
+/// material's density, mass ρ dx² (per unit thickness), zero velocity and stress.
+pub fn build_soil(scene: &Scene) -> (SoilSet<2>, HashSet<(i64, i64)>) {
+    let dx = scene.spacing();
+    let mut soil = SoilSet::<2>::default();
+    let mut taken = HashSet::new();
+    for body in &scene.case.soil {
+        let mat = scene
+            .material_index(body.material())
+            .expect("materials are checked when the scene loads");
+        let density = crate::soil::MaterialModel::from_spec(&scene.case.material[mat]).density();
+        for (i, j) in LatticePolygon::new(&body.outline(), dx).cells() {
+            if !taken.insert((i, j)) {
+                continue;
+            }
+            let x = vec2(cell_centre(i, j, dx));
+            soil.id.push(soil.position.len() as u32);
+            soil.position.push(x);
+            soil.initial_position.push(x);
+            soil.velocity.push(SVector::zeros());
+            soil.density.push(density);
+            soil.mass.push(density * dx * dx);
+            soil.stress.push(Matrix3::zeros());
+            soil.plastic_strain.push(0.0);
+            soil.material.push(mat as u16);
+        }
+    }
+    (soil, taken)
+}
+
+/// Builds the wall particles: boxes on the lattice (cells already holding soil or an earlier
+/// wall are skipped), segments as layers behind the segment.
+pub fn build_walls(scene: &Scene, taken: &mut HashSet<(i64, i64)>) -> WallSet<2> {
+    let dx = scene.spacing();
+    let mut walls = WallSet::<2>::default();
+    for w in &scene.case.wall {
+        match w {
+            WallSpec::Box {
+                min,
+                max,
+                normal,
+                slip,
+            } => {
+                let n = vec2(*normal);
+                let centre = (vec2(*min) + vec2(*max)) * 0.5;
+                let half = (vec2(*max) - vec2(*min)) * 0.5;
+                let face = centre + half.component_mul(&n);
+                let outline = [[min[0], min[1]], [max[0], min[1]], [max[0], max[1]], [min[0], max[1]]];
+                for (i, j) in LatticePolygon::new(&outline, dx).cells() {
+                    if taken.insert((i, j)) {
+                        let x = vec2(cell_centre(i, j, dx));
+                        walls.push(x, n, (face - x).dot(&n), *slip);
+                    }
+                }
+            }
+            WallSpec::Segment {
+                from,
+                to,
+                layers,
+                slip,
+            } => {
+                let (a, b) = (vec2(*from), vec2(*to));
+                let t = (b - a).normalize();
+                let n = SVector::<f64, 2>::new(-t[1], t[0]);
+                let count = ((b - a).norm() / dx).round().max(1.0) as usize;
+                for l in 0..*layers {
+                    let d = (l as f64 + 0.5) * dx;
+                    for k in 0..count {
+                        let x = a + t * ((k as f64 + 0.5) * dx) - n * d;
+                        walls.push(x, n, d, *slip);
+                    }
+                }
+            }
+        }
+    }
+    walls
+}

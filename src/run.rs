@@ -1,0 +1,255 @@
+//! Running a case: the time loop with frames, probes, progress and `summary.json`.
+
+use crate::integrate::{Breakdown, RampReport, Simulation, StageTimers};
+use crate::output::probes::ProbeWriters;
+use crate::output::progress::Progress;
+use crate::output::vtk::{self, Series};
+use crate::scene::{CaseError, Scene};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+pub struct RunOptions {
+    pub out_dir: PathBuf,
+    /// No progress output.
+    pub quiet: bool,
+    /// Write VTU frames and the PVD series (off for benchmarks).
+    pub frames: bool,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ParticleCounts {
+    pub soil: usize,
+    pub water: usize,
+    pub wall: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct StageWallTime {
+    pub neighbours: f64,
+    pub soil: f64,
+    pub fluid: f64,
+    pub coupling: f64,
+    pub output: f64,
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct PressureSolve {
+    pub solves: u64,
+    pub cg_iterations_mean: f64,
+    pub cg_iterations_max: u64,
+}
+
+/// The contents of `summary.json` (CONTRACT.md).
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub case: String,
+    pub title: String,
+    pub finished: bool,
+    pub exit_reason: String,
+    pub message: String,
+    pub particles: ParticleCounts,
+    pub steps: u64,
+    pub sim_time_s: f64,
+    pub wall_time_s: f64,
+    pub dt_min_s: f64,
+    pub dt_max_s: f64,
+    pub stage_wall_time_s: StageWallTime,
+    /// The soil stage split as the benchmark reports it.
+    pub soil_stage_detail_s: StageTimers,
+    pub pressure_solve: PressureSolve,
+    #[serde(rename = "kinetic_energy_final_J")]
+    pub kinetic_energy_final: f64,
+    pub max_displacement_m: f64,
+    pub max_plastic_strain: f64,
+    pub initial_state: Option<RampReport>,
+    pub threads: usize,
+}
+
+/// How a run ended.
+pub struct RunOutcome {
+    pub summary: Summary,
+    pub breakdown: Option<Breakdown>,
+    pub simulation: Simulation,
+}
+
+#[derive(Debug)]
+pub enum RunError {
+    /// Bad input: nothing was written.
+    Case(CaseError),
+    /// Output failed (the summary was still attempted).
+    Io(String),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Case(e) => write!(f, "{e}"),
+            RunError::Io(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+fn summarise(sim: &Simulation, finished: bool, reason: &str, message: String, wall: f64) -> Summary {
+    let t = sim.timers;
+    Summary {
+        case: sim.scene.name.clone(),
+        title: sim.scene.case.title.clone(),
+        finished,
+        exit_reason: reason.into(),
+        message,
+        particles: ParticleCounts {
+            soil: sim.soil.len(),
+            water: 0,
+            wall: sim.walls.len(),
+        },
+        steps: sim.steps,
+        sim_time_s: sim.time,
+        wall_time_s: wall,
+        dt_min_s: if sim.dt_min.is_finite() { sim.dt_min } else { 0.0 },
+        dt_max_s: sim.dt_max,
+        stage_wall_time_s: StageWallTime {
+            neighbours: t.neighbours,
+            soil: t.soil_strain_stress + t.soil_momentum + t.integrate,
+            fluid: 0.0,
+            coupling: 0.0,
+            output: t.output,
+        },
+        soil_stage_detail_s: t,
+        pressure_solve: PressureSolve::default(),
+        kinetic_energy_final: sim.kinetic_energy(),
+        max_displacement_m: sim.max_displacement(),
+        max_plastic_strain: sim.soil.plastic_strain.iter().copied().fold(0.0, f64::max),
+        initial_state: sim.ramp,
+        threads: rayon::current_num_threads(),
+    }
+}
+
+fn write_summary(dir: &Path, summary: &Summary) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("summary.json"), text + "\n")
+        .map_err(|e| format!("cannot write summary.json: {e}"))
+}
+
+/// Frame writer: VTU files under `frames/` and the PVD series.
+struct Frames {
+    dir: PathBuf,
+    series: Series,
+    count: usize,
+}
+
+impl Frames {
+    fn write(&mut self, sim: &Simulation) -> Result<(), String> {
+        let n = self.count;
+        if !sim.soil.is_empty() {
+            let file = format!("frames/soil_{n:05}.vtu");
+            vtk::write_soil(&self.dir.join(&file), &sim.soil)?;
+            self.series.add(sim.time, 0, "soil", &file);
+        }
+        if !sim.walls.is_empty() {
+            let file = format!("frames/wall_{n:05}.vtu");
+            vtk::write_walls(&self.dir.join(&file), &sim.walls)?;
+            self.series.add(sim.time, 1, "wall", &file);
+        }
+        self.count += 1;
+        self.series.write()
+    }
+}
+
+/// Builds the simulation (refusing bad input before anything is written), settles it under
+/// gravity if asked, and runs it to the end time.
+pub fn run(scene: Scene, opts: &RunOptions) -> Result<RunOutcome, RunError> {
+    let started = Instant::now();
+    let mut sim = Simulation::new(scene).map_err(RunError::Case)?;
+    let dir = &opts.out_dir;
+    std::fs::create_dir_all(dir.join("frames"))
+        .map_err(|e| RunError::Io(format!("cannot create {}: {e}", dir.display())))?;
+    let name = sim.scene.name.clone();
+    let mut progress = Progress::new(&name, opts.quiet);
+    progress.println(&format!(
+        "{name}: {} soil, {} wall particles; output in {}",
+        sim.soil.len(),
+        sim.walls.len(),
+        dir.display()
+    ));
+    let mut breakdown = None;
+    let mut io_error = None;
+    let mut ramp_progress = Progress::new(&format!("{name} (gravity ramp)"), opts.quiet);
+    if let Err(b) = sim.settle_under_gravity(|t, end| ramp_progress.update(t, end, 0)) {
+        breakdown = Some(b);
+    }
+    ramp_progress.finish();
+    let case = sim.scene.case.clone();
+    let end = case.time.end;
+    let probe_dt = case.time.probe_interval.unwrap_or(case.time.output_interval / 10.0);
+    let mut frames = Frames {
+        dir: dir.clone(),
+        series: Series::new(dir.join(format!("{name}.pvd"))),
+        count: 0,
+    };
+    let mut probes = ProbeWriters::create(&dir.join("probes"), &case.probe);
+    let dx = sim.spacing();
+    if breakdown.is_none() {
+        let mut next_frame = 0.0;
+        let mut next_probe = 0.0;
+        let max_steps = case.time.max_steps.unwrap_or(u64::MAX);
+        loop {
+            let t_out = Instant::now();
+            if sim.time >= next_frame - 1e-12 * end && opts.frames {
+                if let Err(e) = frames.write(&sim) {
+                    io_error = Some(e);
+                    break;
+                }
+                next_frame += case.time.output_interval;
+            }
+            if sim.time >= next_probe - 1e-12 * end {
+                if let Ok(p) = probes.as_mut() {
+                    if let Err(e) = p.sample(sim.time, &sim.soil, &sim.kernel, dx) {
+                        io_error = Some(e);
+                        break;
+                    }
+                }
+                next_probe += probe_dt;
+            }
+            sim.timers.output += t_out.elapsed().as_secs_f64();
+            if sim.time >= end * (1.0 - 1e-12) || sim.steps >= max_steps {
+                break;
+            }
+            let stop = next_frame.min(next_probe).min(end);
+            if let Err(b) = sim.step(stop) {
+                breakdown = Some(b);
+                break;
+            }
+            progress.update(sim.time, end, sim.steps);
+        }
+    }
+    progress.finish();
+    if let Err(e) = &probes {
+        io_error.get_or_insert(e.clone());
+    } else if let Ok(p) = probes.as_mut() {
+        if let Err(e) = p.flush() {
+            io_error.get_or_insert(e);
+        }
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let (finished, reason, message) = match (&breakdown, &io_error) {
+        (Some(b), _) => (false, b.exit_reason().to_string(), b.to_string()),
+        (None, Some(e)) => (false, "io_error".to_string(), e.clone()),
+        (None, None) if sim.time >= end * (1.0 - 1e-12) => {
+            (true, "end_time".to_string(), String::new())
+        }
+        (None, None) => (false, "max_steps".to_string(), String::new()),
+    };
+    let summary = summarise(&sim, finished, &reason, message, wall);
+    if let Err(e) = write_summary(dir, &summary) {
+        io_error.get_or_insert(e);
+    }
+    match io_error {
+        Some(e) => Err(RunError::Io(e)),
+        None => Ok(RunOutcome {
+            summary,
+            breakdown,
+            simulation: sim,
+        }),
+    }
+}

@@ -1,0 +1,305 @@
+//! The case-file schema (TOML), deserialised with serde. Every table refuses unknown keys.
+//! Units are SI throughout (m, s, kg, Pa); angles are in degrees. The README's case-file
+//! reference documents each key; `validate.rs` checks ranges.
+
+use crate::kernel::KernelKind;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFile {
+    /// Free text shown in outputs.
+    #[serde(default)]
+    pub title: String,
+    pub time: TimeSection,
+    #[serde(default)]
+    pub physics: PhysicsSection,
+    pub numerics: NumericsSection,
+    #[serde(default)]
+    pub initial_stress: InitialStress,
+    #[serde(default)]
+    pub material: Vec<MaterialSpec>,
+    #[serde(default)]
+    pub soil: Vec<BodySpec>,
+    #[serde(default)]
+    pub wall: Vec<WallSpec>,
+    #[serde(default)]
+    pub probe: Vec<ProbeSpec>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSection {
+    /// Simulated end time (s).
+    pub end: f64,
+    /// Interval between output frames (s).
+    pub output_interval: f64,
+    /// Courant number for the time step (≤ 0.2 by default).
+    #[serde(default = "default_cfl")]
+    pub cfl: f64,
+    /// Interval between probe samples (s); default a tenth of the output interval.
+    #[serde(default)]
+    pub probe_interval: Option<f64>,
+    /// Stop after this many steps (a safety net; none by default).
+    #[serde(default)]
+    pub max_steps: Option<u64>,
+}
+
+fn default_cfl() -> f64 {
+    0.2
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicsSection {
+    /// Gravitational acceleration (m/s²), [gx, gy].
+    #[serde(default = "default_gravity")]
+    pub gravity: Vec<f64>,
+}
+
+impl Default for PhysicsSection {
+    fn default() -> Self {
+        PhysicsSection {
+            gravity: default_gravity(),
+        }
+    }
+}
+
+fn default_gravity() -> Vec<f64> {
+    vec![0.0, -9.81]
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NumericsSection {
+    /// Particle spacing dx (m): soil and walls are laid on the square lattice of this spacing.
+    pub spacing: f64,
+    #[serde(default = "default_kernel")]
+    pub kernel: KernelKind,
+    /// Smoothing length over spacing; default 1.2 (cubic spline) or 1.5 (Wendland C2).
+    #[serde(default)]
+    pub h_over_dx: Option<f64>,
+    #[serde(default)]
+    pub artificial_viscosity: ArtificialViscosity,
+    #[serde(default)]
+    pub artificial_stress: ArtificialStress,
+}
+
+fn default_kernel() -> KernelKind {
+    KernelKind::CubicSpline
+}
+
+/// Monaghan's artificial viscosity Π_ij = (−α c̄ φ_ij + β φ_ij²)/ρ̄.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArtificialViscosity {
+    #[serde(default = "default_av_alpha")]
+    pub alpha: f64,
+    #[serde(default = "default_av_beta")]
+    pub beta: f64,
+}
+
+impl Default for ArtificialViscosity {
+    fn default() -> Self {
+        ArtificialViscosity {
+            alpha: default_av_alpha(),
+            beta: default_av_beta(),
+        }
+    }
+}
+
+fn default_av_alpha() -> f64 {
+    0.1
+}
+fn default_av_beta() -> f64 {
+    0.1
+}
+
+/// Monaghan (2000) / Gray et al. (2001) artificial stress against tensile instability.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArtificialStress {
+    #[serde(default = "default_as_epsilon")]
+    pub epsilon: f64,
+    /// Exponent n of f_ij = W(r)/W(dx); default W(0)/W(dx) (2.55 for the cubic spline at 1.2 dx).
+    #[serde(default)]
+    pub n: Option<f64>,
+}
+
+impl Default for ArtificialStress {
+    fn default() -> Self {
+        ArtificialStress {
+            epsilon: default_as_epsilon(),
+            n: None,
+        }
+    }
+}
+
+fn default_as_epsilon() -> f64 {
+    0.5
+}
+
+/// How the soil's stress starts.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum InitialStress {
+    /// Zero stress, full gravity at once (the thesis's start).
+    #[default]
+    StressFree,
+    /// Gravity raised linearly over `ramp_time`, then held for `settle_time`, with velocity
+    /// damping `damping` (1/s); the soil then starts the run at rest. Defaults follow the
+    /// fundamental shear period of the soil body.
+    GravityRamp {
+        #[serde(default)]
+        ramp_time: Option<f64>,
+        #[serde(default)]
+        settle_time: Option<f64>,
+        #[serde(default)]
+        damping: Option<f64>,
+    },
+    /// σ_yy = −Σ ρ g dz above each particle, σ_xx = σ_zz = K0 σ_yy; K0 default 1 − sin φ (Jaky).
+    Geostatic {
+        #[serde(default)]
+        k0: Option<f64>,
+    },
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+pub enum MaterialSpec {
+    /// Elasto-plastic Drucker–Prager soil (Bui et al. 2008).
+    DruckerPrager {
+        name: String,
+        density: f64,
+        youngs_modulus: f64,
+        poisson_ratio: f64,
+        cohesion: f64,
+        /// Friction angle φ (degrees).
+        friction_angle: f64,
+        /// Dilatancy angle ψ (degrees), 0 by default.
+        #[serde(default)]
+        dilatancy_angle: f64,
+        #[serde(default)]
+        yield_match: YieldMatch,
+    },
+    /// Linear elastic solid (for verification).
+    LinearElastic {
+        name: String,
+        density: f64,
+        youngs_modulus: f64,
+        poisson_ratio: f64,
+    },
+}
+
+/// How the Drucker–Prager constants α_φ, k_c are matched to Mohr–Coulomb's c, φ.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum YieldMatch {
+    /// α = tan φ / √(9 + 12 tan² φ), k = 3c / √(9 + 12 tan² φ) (plane strain, associated flow).
+    #[default]
+    Bui2008,
+    /// α = sin φ / 3, k = c cos φ (exact plane-strain match for non-dilatant flow, ψ = 0).
+    PlaneStrainPsi0,
+}
+
+impl MaterialSpec {
+    pub fn name(&self) -> &str {
+        match self {
+            MaterialSpec::DruckerPrager { name, .. } | MaterialSpec::LinearElastic { name, .. } => {
+                name
+            }
+        }
+    }
+}
+
+/// A soil body: a shape filled with particles of one material. Lattice cells whose centres lie
+/// strictly inside the shape are filled; a cell already claimed by an earlier body is skipped.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
+pub enum BodySpec {
+    Rectangle {
+        material: String,
+        min: [f64; 2],
+        max: [f64; 2],
+    },
+    Polygon {
+        material: String,
+        vertices: Vec<[f64; 2]>,
+    },
+}
+
+impl BodySpec {
+    pub fn material(&self) -> &str {
+        match self {
+            BodySpec::Rectangle { material, .. } | BodySpec::Polygon { material, .. } => material,
+        }
+    }
+
+    /// The body's outline as a polygon (counter-clockwise for rectangles).
+    pub fn outline(&self) -> Vec<[f64; 2]> {
+        match self {
+            BodySpec::Rectangle { min, max, .. } => vec![
+                [min[0], min[1]],
+                [max[0], min[1]],
+                [max[0], max[1]],
+                [min[0], max[1]],
+            ],
+            BodySpec::Polygon { vertices, .. } => vertices.clone(),
+        }
+    }
+}
+
+/// Boundary condition that wall particles impose on the soil's velocity.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Slip {
+    #[default]
+    NoSlip,
+    FreeSlip,
+}
+
+/// Fixed wall particles.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
+pub enum WallSpec {
+    /// A box filled on the lattice; `normal` is the unit axis direction from the box into the
+    /// domain (its wall face is the box side facing that way).
+    Box {
+        min: [f64; 2],
+        max: [f64; 2],
+        normal: [f64; 2],
+        #[serde(default)]
+        slip: Slip,
+    },
+    /// `layers` rows of particles behind the segment from → to; the domain lies on the left of
+    /// the direction from → to.
+    Segment {
+        from: [f64; 2],
+        to: [f64; 2],
+        layers: u32,
+        #[serde(default)]
+        slip: Slip,
+    },
+}
+
+/// Time series written to `probes/<name>.csv`.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ProbeSpec {
+    /// The furthest soil extent along `direction` (columns t,x).
+    Front { name: String, direction: [f64; 2] },
+    /// A point field, Shepard-interpolated over soil particles at `point` (columns t,<field>).
+    FieldAt {
+        name: String,
+        field: String,
+        point: [f64; 2],
+    },
+}
+
+impl ProbeSpec {
+    pub fn name(&self) -> &str {
+        match self {
+            ProbeSpec::Front { name, .. } | ProbeSpec::FieldAt { name, .. } => name,
+        }
+    }
+}

@@ -1,0 +1,281 @@
+//! Range checks on a deserialised case. Each failure returns (key, reason).
+
+use super::lattice::LatticePolygon;
+use super::{BodySpec, InitialStress, MaterialSpec, ProbeSpec, Scene, WallSpec};
+
+type Check = Result<(), (String, String)>;
+
+fn fail(key: impl Into<String>, reason: impl Into<String>) -> Check {
+    Err((key.into(), reason.into()))
+}
+
+fn positive(key: &str, v: f64) -> Check {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        fail(key, format!("must be a positive number, got {v}"))
+    }
+}
+
+fn within(key: &str, v: f64, lo: f64, hi: f64) -> Check {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        fail(key, format!("must lie in [{lo}, {hi}], got {v}"))
+    }
+}
+
+pub(super) fn check(scene: &Scene) -> Check {
+    let c = &scene.case;
+    positive("time.end", c.time.end)?;
+    positive("time.output_interval", c.time.output_interval)?;
+    if c.time.output_interval > c.time.end {
+        return fail(
+            "time.output_interval",
+            format!(
+                "is longer than time.end ({} s > {} s)",
+                c.time.output_interval, c.time.end
+            ),
+        );
+    }
+    if let Some(p) = c.time.probe_interval {
+        positive("time.probe_interval", p)?;
+    }
+    if !(c.time.cfl > 0.0 && c.time.cfl <= 0.4) {
+        return fail(
+            "time.cfl",
+            format!("must lie in (0, 0.4] (0.2 recommended), got {}", c.time.cfl),
+        );
+    }
+    if c.physics.gravity.len() != 2 || c.physics.gravity.iter().any(|g| !g.is_finite()) {
+        return fail(
+            "physics.gravity",
+            "must be two finite numbers [gx, gy] (2D plane strain)",
+        );
+    }
+    let n = &c.numerics;
+    positive("numerics.spacing", n.spacing)?;
+    if let Some(r) = n.h_over_dx {
+        within("numerics.h_over_dx", r, 1.0, 2.0)?;
+    }
+    within(
+        "numerics.artificial_viscosity.alpha",
+        n.artificial_viscosity.alpha,
+        0.0,
+        5.0,
+    )?;
+    within(
+        "numerics.artificial_viscosity.beta",
+        n.artificial_viscosity.beta,
+        0.0,
+        5.0,
+    )?;
+    within(
+        "numerics.artificial_stress.epsilon",
+        n.artificial_stress.epsilon,
+        0.0,
+        1.0,
+    )?;
+    if let Some(e) = n.artificial_stress.n {
+        within("numerics.artificial_stress.n", e, 1.0, 10.0)?;
+    }
+    check_materials(scene)?;
+    check_bodies(scene)?;
+    check_walls(scene)?;
+    check_initial_stress(scene)?;
+    check_probes(scene)
+}
+
+fn check_materials(scene: &Scene) -> Check {
+    let mats = &scene.case.material;
+    for (i, m) in mats.iter().enumerate() {
+        let key = |k: &str| format!("material.{i}.{k}");
+        if mats[..i].iter().any(|o| o.name() == m.name()) {
+            return fail(key("name"), format!("`{}` is defined twice", m.name()));
+        }
+        let (density, e, nu) = match m {
+            MaterialSpec::DruckerPrager {
+                density,
+                youngs_modulus,
+                poisson_ratio,
+                ..
+            }
+            | MaterialSpec::LinearElastic {
+                density,
+                youngs_modulus,
+                poisson_ratio,
+                ..
+            } => (*density, *youngs_modulus, *poisson_ratio),
+        };
+        positive(&key("density"), density)?;
+        positive(&key("youngs_modulus"), e)?;
+        if !(nu > -1.0 && nu < 0.5) {
+            return fail(
+                key("poisson_ratio"),
+                format!("must lie in (-1, 0.5), got {nu}"),
+            );
+        }
+        if let MaterialSpec::DruckerPrager {
+            cohesion,
+            friction_angle,
+            dilatancy_angle,
+            ..
+        } = m
+        {
+            if !(cohesion.is_finite() && *cohesion >= 0.0) {
+                return fail(key("cohesion"), format!("must be ≥ 0 Pa, got {cohesion}"));
+            }
+            if !(*friction_angle >= 0.0 && *friction_angle < 90.0) {
+                return fail(
+                    key("friction_angle"),
+                    format!("must lie in [0, 90) degrees, got {friction_angle}"),
+                );
+            }
+            if *cohesion == 0.0 && *friction_angle == 0.0 {
+                return fail(key("cohesion"), "c = 0 and φ = 0: the soil has no strength");
+            }
+            if !(*dilatancy_angle >= 0.0 && dilatancy_angle <= friction_angle) {
+                return fail(
+                    key("dilatancy_angle"),
+                    format!("must lie in [0, φ = {friction_angle}] degrees, got {dilatancy_angle}"),
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_bodies(scene: &Scene) -> Check {
+    let dx = scene.spacing();
+    for (i, b) in scene.case.soil.iter().enumerate() {
+        let key = |k: &str| format!("soil.{i}.{k}");
+        if scene.material_index(b.material()).is_none() {
+            return fail(
+                key("material"),
+                format!("no material named `{}`", b.material()),
+            );
+        }
+        match b {
+            BodySpec::Rectangle { min, max, .. } => {
+                if !(min[0] < max[0] && min[1] < max[1]) {
+                    return fail(key("max"), "a rectangle needs min < max in x and y");
+                }
+            }
+            BodySpec::Polygon { vertices, .. } => {
+                if vertices.len() < 3 {
+                    return fail(key("vertices"), "a polygon needs at least 3 vertices");
+                }
+                if LatticePolygon::new(vertices, dx).doubled_area() == 0 {
+                    return fail(key("vertices"), "the polygon has zero area");
+                }
+            }
+        }
+        if b.outline().iter().flatten().any(|v| !v.is_finite()) {
+            return fail(key("shape"), "coordinates must be finite");
+        }
+        if LatticePolygon::new(&b.outline(), dx).cells().is_empty() {
+            return fail(
+                key("shape"),
+                format!("holds no lattice cell centre at spacing {dx} m"),
+            );
+        }
+    }
+    Ok(())
+}
+
+fn check_walls(scene: &Scene) -> Check {
+    for (i, w) in scene.case.wall.iter().enumerate() {
+        let key = |k: &str| format!("wall.{i}.{k}");
+        match w {
+            WallSpec::Box {
+                min, max, normal, ..
+            } => {
+                if !(min[0] < max[0] && min[1] < max[1]) {
+                    return fail(key("max"), "a box needs min < max in x and y");
+                }
+                let axis = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]];
+                if !axis.contains(normal) {
+                    return fail(
+                        key("normal"),
+                        "must be an axis direction: [1,0], [-1,0], [0,1] or [0,-1]",
+                    );
+                }
+            }
+            WallSpec::Segment {
+                from, to, layers, ..
+            } => {
+                let len = ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2)).sqrt();
+                if len < scene.spacing() {
+                    return fail(key("to"), "the segment is shorter than one spacing");
+                }
+                if *layers == 0 || *layers > 10 {
+                    return fail(key("layers"), format!("must be 1..=10, got {layers}"));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_initial_stress(scene: &Scene) -> Check {
+    match &scene.case.initial_stress {
+        InitialStress::StressFree => Ok(()),
+        InitialStress::GravityRamp {
+            ramp_time,
+            settle_time,
+            damping,
+        } => {
+            for (k, v) in [
+                ("ramp_time", ramp_time),
+                ("settle_time", settle_time),
+                ("damping", damping),
+            ] {
+                if let Some(v) = v {
+                    positive(&format!("initial_stress.{k}"), *v)?;
+                }
+            }
+            Ok(())
+        }
+        InitialStress::Geostatic { k0 } => {
+            if let Some(k0) = k0 {
+                within("initial_stress.k0", *k0, 0.0, 3.0)?;
+            }
+            let g = &scene.case.physics.gravity;
+            if g[0] != 0.0 || g[1] >= 0.0 {
+                return fail(
+                    "initial_stress.kind",
+                    "a geostatic start needs gravity along −y",
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+fn check_probes(scene: &Scene) -> Check {
+    for (i, p) in scene.case.probe.iter().enumerate() {
+        let key = |k: &str| format!("probe.{i}.{k}");
+        if scene.case.probe[..i].iter().any(|o| o.name() == p.name()) {
+            return fail(key("name"), format!("`{}` is used twice", p.name()));
+        }
+        match p {
+            ProbeSpec::Front { direction, .. } => {
+                if (direction[0].powi(2) + direction[1].powi(2)).sqrt() < 1e-12 {
+                    return fail(key("direction"), "must not be zero");
+                }
+            }
+            ProbeSpec::FieldAt { field, .. } => {
+                if !crate::output::SOIL_SCALAR_FIELDS.contains(&field.as_str()) {
+                    return fail(
+                        key("field"),
+                        format!(
+                            "unknown field `{field}`; one of {}",
+                            crate::output::SOIL_SCALAR_FIELDS.join(", ")
+                        ),
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
