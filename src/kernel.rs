@@ -41,7 +41,10 @@ pub struct Kernel<const D: usize> {
 
 impl<const D: usize> Kernel<D> {
     pub fn new(kind: KernelKind, h: f64) -> Self {
-        assert!((1..=3).contains(&D), "kernels exist for 1, 2 and 3 dimensions");
+        assert!(
+            (1..=3).contains(&D),
+            "kernels exist for 1, 2 and 3 dimensions"
+        );
         let pi = std::f64::consts::PI;
         let hd = h.powi(D as i32);
         let norm = match (kind, D) {
@@ -154,14 +157,20 @@ mod tests {
     fn cubic_spline_lattice_consistency() {
         let (sum, m) = lattice_sums(KernelKind::CubicSpline, 1.2);
         assert!((sum - 1.0).abs() < 1e-3, "Σ V W = {sum}");
-        assert!((m - Matrix2::identity()).abs().max() < 0.02, "Σ V x ⊗ ∇W = {m}");
+        assert!(
+            (m - Matrix2::identity()).abs().max() < 0.02,
+            "Σ V x ⊗ ∇W = {m}"
+        );
     }
 
     #[test]
     fn wendland_lattice_consistency() {
         let (sum, m) = lattice_sums(KernelKind::WendlandC2, 1.5);
         assert!((sum - 1.0).abs() < 0.01, "Σ V W = {sum}");
-        assert!((m - Matrix2::identity()).abs().max() < 0.02, "Σ V x ⊗ ∇W = {m}");
+        assert!(
+            (m - Matrix2::identity()).abs().max() < 0.02,
+            "Σ V x ⊗ ∇W = {m}"
+        );
     }
 
     #[test]
@@ -178,7 +187,10 @@ mod tests {
             for r in [0.001, 0.006, 0.0119, 0.0121, 0.02, 0.0239] {
                 let e = 1e-8;
                 let fd = (k.w(r + e) - k.w(r - e)) / (2.0 * e);
-                assert!((fd - k.dw_dr(r)).abs() < 1e-5 * k.w(0.0) / k.h, "{kind:?} r={r}");
+                assert!(
+                    (fd - k.dw_dr(r)).abs() < 1e-5 * k.w(0.0) / k.h,
+                    "{kind:?} r={r}"
+                );
             }
             assert_eq!(k.w(k.support()), 0.0);
         }

@@ -10,9 +10,11 @@
 pub mod boundary;
 pub mod integrate;
 pub mod kernel;
+pub mod linsolve;
 pub mod neighbours;
 pub mod output;
 pub mod particles;
 pub mod run;
 pub mod scene;
 pub mod soil;
+pub mod stability;

@@ -7,7 +7,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "geosph", version, about = "SPH for soil that fails, flows and meets water")]
+#[command(
+    name = "geosph",
+    version,
+    about = "SPH for soil that fails, flows and meets water"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -45,7 +49,9 @@ const EXIT_RUN_STOPPED: u8 = 3;
 fn set_threads(threads: Option<usize>) {
     if let Some(n) = threads {
         // the global pool can only be set once; a second call keeps the first setting
-        let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global();
     }
 }
 
@@ -111,8 +117,7 @@ fn main() -> ExitCode {
             }
         }
         Command::Check { case, set } => {
-            let sim = Scene::load(&case, &set)
-                .and_then(geosph::integrate::Simulation::new);
+            let sim = Scene::load(&case, &set).and_then(geosph::integrate::Simulation::new);
             match sim {
                 Ok(sim) => {
                     println!("{}: valid", case.display());

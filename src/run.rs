@@ -90,7 +90,13 @@ impl std::fmt::Display for RunError {
     }
 }
 
-fn summarise(sim: &Simulation, finished: bool, reason: &str, message: String, wall: f64) -> Summary {
+fn summarise(
+    sim: &Simulation,
+    finished: bool,
+    reason: &str,
+    message: String,
+    wall: f64,
+) -> Summary {
     let t = sim.timers;
     Summary {
         case: sim.scene.name.clone(),
@@ -106,7 +112,11 @@ fn summarise(sim: &Simulation, finished: bool, reason: &str, message: String, wa
         steps: sim.steps,
         sim_time_s: sim.time,
         wall_time_s: wall,
-        dt_min_s: if sim.dt_min.is_finite() { sim.dt_min } else { 0.0 },
+        dt_min_s: if sim.dt_min.is_finite() {
+            sim.dt_min
+        } else {
+            0.0
+        },
         dt_max_s: sim.dt_max,
         stage_wall_time_s: StageWallTime {
             neighbours: t.neighbours,
@@ -181,7 +191,10 @@ pub fn run(scene: Scene, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     ramp_progress.finish();
     let case = sim.scene.case.clone();
     let end = case.time.end;
-    let probe_dt = case.time.probe_interval.unwrap_or(case.time.output_interval / 10.0);
+    let probe_dt = case
+        .time
+        .probe_interval
+        .unwrap_or(case.time.output_interval / 10.0);
     let mut frames = Frames {
         dir: dir.clone(),
         series: Series::new(dir.join(format!("{name}.pvd"))),
@@ -190,12 +203,12 @@ pub fn run(scene: Scene, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let mut probes = ProbeWriters::create(&dir.join("probes"), &case.probe);
     let dx = sim.spacing();
     if breakdown.is_none() {
-        let mut next_frame = 0.0;
+        let mut next_frame = if opts.frames { 0.0 } else { f64::INFINITY };
         let mut next_probe = 0.0;
         let max_steps = case.time.max_steps.unwrap_or(u64::MAX);
         loop {
             let t_out = Instant::now();
-            if sim.time >= next_frame - 1e-12 * end && opts.frames {
+            if sim.time >= next_frame - 1e-12 * end {
                 if let Err(e) = frames.write(&sim) {
                     io_error = Some(e);
                     break;

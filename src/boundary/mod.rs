@@ -1,12 +1,23 @@
 //! Fixed wall particles seen from the soil.
 //!
-//! - Velocity: Morris, Fox & Zhu (1997), J. Comput. Phys. 136:214. A wall particle b at distance
-//!   d_b behind the wall face mirrors the velocity of the soil particle a at distance d_a in front
-//!   of it, v_b = −(d_b/d_a) v_a, so the relative velocity is v_a − v_b = β v_a with
-//!   β = min(1.5, 1 + d_b/d_a) (no-slip), or only its normal part β (v_a·n) n (free-slip).
+//! - Velocity at a no-slip wall: Morris, Fox & Zhu (1997), J. Comput. Phys. 136:214. A wall
+//!   particle b at distance d_b behind the wall face mirrors the velocity of the soil particle a at
+//!   distance d_a in front of it, v_b = −(d_b/d_a) v_a, so the relative velocity is
+//!   v_a − v_b = β v_a with β = min(1.5, 1 + d_b/d_a).
+//! - Velocity at a free-slip wall (a plane of symmetry): the mirror image of the soil's velocity
+//!   field, v_b = ṽ_b − 2 (ṽ_b·n) n with ṽ_b the Shepard average of the soil velocity around b
+//!   (as Adami, Hu & Adams 2012 extrapolate fluid velocity onto walls). Using v_a itself for the
+//!   tangential part would make every wall neighbour look rigidly attached to a, and the soil next
+//!   to the wall would under-read its strain rate (and carry too little load).
 //! - Stress: each wall particle takes the Shepard average of the stress of the soil around it,
 //!   σ_b = Σ_a σ_a W_ab / Σ_a W_ab (zero if no soil is near), the "wall stress taken from the
-//!   neighbouring soil" of Bui et al. (2008).
+//!   neighbouring soil" of Bui et al. (2008). A free-slip wall is a plane of symmetry, so it
+//!   carries the mirror image of that stress, R σ_b R with R = I − 2 n nᵀ: the shear stress
+//!   along the wall changes sign and the wall exerts no tangential traction. A no-slip wall keeps
+//!   the copy and transmits shear. The normal stress also carries the weight of the soil between
+//!   the two particles, as Adami, Hu & Adams (2012) extrapolate pressure onto walls:
+//!   σ_nn,b = Σ_a [σ_nn,a − ρ_a g·(x_b − x_a)] W_ab / Σ_a W_ab, so that a floor supports a soil
+//!   column with the stress gradient of equilibrium, ∂σ_nn/∂n = −ρ g_n.
 
 use crate::kernel::Kernel;
 use crate::neighbours::NeighbourList;
@@ -19,6 +30,7 @@ use rayon::prelude::*;
 pub const BETA_MAX: f64 = 1.5;
 
 /// v_a − v_b for soil particle a (position `x_a`, velocity `v_a`) and wall particle `b`.
+/// `walls.velocity` must hold the extrapolated velocity (`extrapolate_wall_velocity`).
 #[inline]
 pub fn relative_velocity<const D: usize>(
     walls: &WallSet<D>,
@@ -27,15 +39,68 @@ pub fn relative_velocity<const D: usize>(
     v_a: &SVector<f64, D>,
     dx: f64,
 ) -> SVector<f64, D> {
-    let n = &walls.normal[b];
-    let d_b = walls.face_distance[b];
-    // distance of the soil particle in front of the face (kept ≥ dx/2 so β stays bounded)
-    let d_a = (n.dot(&(x_a - walls.position[b])) - d_b).max(0.5 * dx);
-    let beta = (1.0 + d_b / d_a).min(BETA_MAX);
     match walls.slip[b] {
-        Slip::NoSlip => v_a * beta,
-        Slip::FreeSlip => n * (beta * v_a.dot(n)),
+        Slip::NoSlip => {
+            let n = &walls.normal[b];
+            let d_b = walls.face_distance[b];
+            // distance of the soil particle in front of the face (kept ≥ dx/2 so β stays bounded)
+            let d_a = (n.dot(&(x_a - walls.position[b])) - d_b).max(0.5 * dx);
+            v_a * (1.0 + d_b / d_a).min(BETA_MAX)
+        }
+        Slip::FreeSlip => v_a - walls.velocity[b],
     }
+}
+
+/// Shepard average Σ_a f_a W_ab / Σ_a W_ab of a soil quantity around each wall particle
+/// (zero where no soil is near).
+fn shepard_from_soil<const D: usize, T>(
+    out: &mut [T],
+    wall_positions: &[SVector<f64, D>],
+    soil: &SoilSet<D>,
+    wall_to_soil: &NeighbourList,
+    kernel: &Kernel<D>,
+    value: impl Fn(usize, usize) -> T + Sync,
+) where
+    T: Send + Copy + std::ops::Add<Output = T> + std::ops::Mul<f64, Output = T> + num_traits::Zero,
+{
+    out.par_iter_mut().enumerate().for_each(|(b, out_b)| {
+        let (mut sum, mut weight) = (T::zero(), 0.0);
+        for &a in wall_to_soil.of(b) {
+            let a = a as usize;
+            let w = kernel.w((wall_positions[b] - soil.position[a]).norm());
+            sum = sum + value(b, a) * w;
+            weight += w;
+        }
+        *out_b = if weight > 0.0 {
+            sum * (1.0 / weight)
+        } else {
+            sum
+        };
+    });
+}
+
+/// Refreshes the velocity of free-slip wall particles: the mirror image of the soil velocity
+/// around them. (No-slip walls use the Morris extrapolation per pair instead.)
+pub fn extrapolate_wall_velocity<const D: usize>(
+    walls: &mut WallSet<D>,
+    soil: &SoilSet<D>,
+    wall_to_soil: &NeighbourList,
+    kernel: &Kernel<D>,
+) {
+    let mut velocity = std::mem::take(&mut walls.velocity);
+    velocity.resize(walls.len(), SVector::zeros());
+    shepard_from_soil(
+        &mut velocity,
+        &walls.position,
+        soil,
+        wall_to_soil,
+        kernel,
+        |_, a| soil.velocity[a],
+    );
+    for (v, n) in velocity.iter_mut().zip(&walls.normal) {
+        *v -= n * (2.0 * v.dot(n));
+    }
+    walls.velocity = velocity;
 }
 
 /// Refreshes every wall particle's stress from the soil within its kernel support.
@@ -44,20 +109,35 @@ pub fn extrapolate_wall_stress<const D: usize>(
     soil: &SoilSet<D>,
     wall_to_soil: &NeighbourList,
     kernel: &Kernel<D>,
+    gravity: &SVector<f64, D>,
 ) {
-    let positions = &walls.position;
-    walls
-        .stress
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(b, sigma_b)| {
-            let (mut sum, mut weight) = (Matrix3::zeros(), 0.0);
-            for &a in wall_to_soil.of(b) {
-                let a = a as usize;
-                let w = kernel.w((positions[b] - soil.position[a]).norm());
-                sum += soil.stress[a] * w;
-                weight += w;
+    let mut stress = std::mem::take(&mut walls.stress);
+    let (positions, normals) = (&walls.position, &walls.normal);
+    shepard_from_soil(
+        &mut stress,
+        positions,
+        soil,
+        wall_to_soil,
+        kernel,
+        |b, a| {
+            let n = &normals[b];
+            let weight = soil.density[a] * gravity.dot(&(positions[b] - soil.position[a]));
+            let mut sigma = soil.stress[a];
+            for p in 0..D {
+                for q in 0..D {
+                    sigma[(p, q)] -= weight * n[p] * n[q];
+                }
             }
-            *sigma_b = if weight > 0.0 { sum / weight } else { sum };
-        });
+            sigma
+        },
+    );
+    for ((sigma, n), slip) in stress.iter_mut().zip(&walls.normal).zip(&walls.slip) {
+        if *slip == Slip::FreeSlip {
+            let mut n3 = nalgebra::Vector3::zeros();
+            n3.fixed_rows_mut::<D>(0).copy_from(n);
+            let r = Matrix3::identity() - n3 * n3.transpose() * 2.0;
+            *sigma = r * *sigma * r;
+        }
+    }
+    walls.stress = stress;
 }

@@ -33,7 +33,10 @@ pub(super) fn apply_geostatic(sim: &mut Simulation) -> Result<(), CaseError> {
     let soil = &mut sim.soil;
     let mut columns: HashMap<i64, Vec<usize>> = HashMap::new();
     for (i, x) in soil.position.iter().enumerate() {
-        columns.entry((x.x / dx).floor() as i64).or_default().push(i);
+        columns
+            .entry((x.x / dx).floor() as i64)
+            .or_default()
+            .push(i);
     }
     let stage = sim.soil_stage.as_ref().expect("soil present");
     let mut column_keys: Vec<_> = columns.keys().copied().collect();
@@ -153,7 +156,9 @@ impl Simulation {
         self.dt_max = 0.0;
         let soil = &mut self.soil;
         soil.initial_position.clone_from(&soil.position);
-        soil.velocity.iter_mut().for_each(|v| *v = nalgebra::Vector2::zeros());
+        soil.velocity
+            .iter_mut()
+            .for_each(|v| *v = nalgebra::Vector2::zeros());
         soil.plastic_strain.iter_mut().for_each(|e| *e = 0.0);
         Ok(())
     }

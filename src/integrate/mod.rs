@@ -47,7 +47,9 @@ impl Breakdown {
 impl std::fmt::Display for Breakdown {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Breakdown::NotFinite { step } => write!(f, "a non-finite value appeared at step {step}"),
+            Breakdown::NotFinite { step } => {
+                write!(f, "a non-finite value appeared at step {step}")
+            }
             Breakdown::ParticlesLost { count } => {
                 write!(f, "{count} particles left the domain")
             }
@@ -205,6 +207,12 @@ impl Simulation {
         self.find_neighbours();
         let stage = self.soil_stage.as_mut().expect("checked above");
         let t1 = Instant::now();
+        boundary::extrapolate_wall_velocity(
+            &mut self.walls,
+            &self.soil,
+            &self.wall_soil,
+            &self.kernel,
+        );
         let nb = SoilNeighbours {
             soil: &self.soil_soil,
             walls: &self.soil_wall,
@@ -212,8 +220,14 @@ impl Simulation {
         stage.velocity_gradient_sweep(&self.soil, &self.walls, &nb);
         stage.update_stress(&mut self.soil, dt);
         let t2 = Instant::now();
-        boundary::extrapolate_wall_stress(&mut self.walls, &self.soil, &self.wall_soil, &self.kernel);
         let g = self.gravity * self.gravity_scale;
+        boundary::extrapolate_wall_stress(
+            &mut self.walls,
+            &self.soil,
+            &self.wall_soil,
+            &self.kernel,
+            &g,
+        );
         stage.momentum_sweep(&self.soil, &self.walls, &nb, &g, self.damping);
         let t3 = Instant::now();
         let soil = &mut self.soil;
@@ -294,7 +308,11 @@ fn domain_box(soil: &SoilSet<2>, walls: &WallSet<2>, dx: f64) -> (Vector2<f64>, 
         hi = hi.sup(x);
     }
     let size = hi - lo;
-    let below = if walls.is_empty() { size.y.max(size.x) } else { 2.0 * dx };
+    let below = if walls.is_empty() {
+        size.y.max(size.x)
+    } else {
+        2.0 * dx
+    };
     (
         Vector2::new(lo.x - size.x, lo.y - below),
         Vector2::new(hi.x + size.x, hi.y + size.y),

@@ -104,7 +104,8 @@ impl<const D: usize> CellGrid<D> {
                 }
             }
             let cell = self.linear(&cc);
-            for &j in &self.sorted[self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize]
+            for &j in
+                &self.sorted[self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize]
             {
                 if (points[j as usize] - x).norm_squared() < r2 {
                     f(j as usize);

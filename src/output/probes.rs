@@ -60,12 +60,14 @@ impl ProbeWriters {
         if specs.is_empty() {
             return Ok(ProbeWriters { probes: vec![] });
         }
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
         let mut probes = Vec::new();
         for spec in specs {
             let path = dir.join(format!("{}.csv", spec.name()));
             let mut w = BufWriter::new(
-                File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?,
+                File::create(&path)
+                    .map_err(|e| format!("cannot create {}: {e}", path.display()))?,
             );
             let column = match spec {
                 ProbeSpec::Front { .. } => "x",
@@ -78,12 +80,20 @@ impl ProbeWriters {
     }
 
     /// Samples every probe at time `t`.
-    pub fn sample(&mut self, t: f64, soil: &SoilSet<2>, kernel: &Kernel<2>, dx: f64) -> Result<(), String> {
+    pub fn sample(
+        &mut self,
+        t: f64,
+        soil: &SoilSet<2>,
+        kernel: &Kernel<2>,
+        dx: f64,
+    ) -> Result<(), String> {
         for (spec, w) in &mut self.probes {
             let value = match spec {
-                ProbeSpec::Front { direction, .. } => {
-                    front(&soil.position, &Vector2::new(direction[0], direction[1]), dx)
-                }
+                ProbeSpec::Front { direction, .. } => front(
+                    &soil.position,
+                    &Vector2::new(direction[0], direction[1]),
+                    dx,
+                ),
                 ProbeSpec::FieldAt { field, point, .. } => {
                     shepard(soil, field, &Vector2::new(point[0], point[1]), kernel)
                 }

@@ -46,7 +46,11 @@ impl Progress {
             bar.set_message(msg);
         } else if self.plain && self.last_line.elapsed().as_secs_f64() > 5.0 {
             self.last_line = Instant::now();
-            let eta = if t > 0.0 { elapsed * (t_end - t) / t } else { 0.0 };
+            let eta = if t > 0.0 {
+                elapsed * (t_end - t) / t
+            } else {
+                0.0
+            };
             eprintln!("{}: {msg}, ETA {eta:.0} s", self.label);
         }
     }

@@ -46,7 +46,11 @@ fn write_vtu(path: &Path, title: &str, piece: UnstructuredGridPiece) -> Result<(
 /// Writes the soil set with the fields of CONTRACT.md.
 pub fn write_soil(path: &Path, soil: &SoilSet<2>) -> Result<(), String> {
     let n = soil.len();
-    let field = |name: &str| (0..n).map(|i| soil_scalar(soil, name, i).unwrap_or(0.0)).collect();
+    let field = |name: &str| {
+        (0..n)
+            .map(|i| soil_scalar(soil, name, i).unwrap_or(0.0))
+            .collect()
+    };
     let mut attributes = vec![
         vector("velocity", soil.velocity.iter().map(|v| [v.x, v.y])),
         vector(
@@ -71,8 +75,12 @@ pub fn write_soil(path: &Path, soil: &SoilSet<2>) -> Result<(), String> {
     }
     attributes.push(Attribute::scalars("id", 1).with_data(soil.id.clone()));
     attributes.push(
-        Attribute::scalars("material", 1)
-            .with_data(soil.material.iter().map(|&m| m as u32).collect::<Vec<u32>>()),
+        Attribute::scalars("material", 1).with_data(
+            soil.material
+                .iter()
+                .map(|&m| m as u32)
+                .collect::<Vec<u32>>(),
+        ),
     );
     let piece = UnstructuredGridPiece {
         points: points(soil.position.iter().map(|x| [x.x, x.y])),

@@ -46,6 +46,8 @@ pub struct WallSet<const D: usize> {
     pub slip: Vec<Slip>,
     /// Stress extrapolated from the neighbouring soil each step.
     pub stress: Vec<Matrix3<f64>>,
+    /// Velocity extrapolated from the neighbouring soil each step (free-slip walls).
+    pub velocity: Vec<SVector<f64, D>>,
     pub id: Vec<u32>,
 }
 
@@ -65,6 +67,7 @@ impl<const D: usize> WallSet<D> {
         self.face_distance.push(d);
         self.slip.push(slip);
         self.stress.push(Matrix3::zeros());
+        self.velocity.push(SVector::zeros());
     }
 }
 
@@ -119,7 +122,12 @@ pub fn build_walls(scene: &Scene, taken: &mut HashSet<(i64, i64)>) -> WallSet<2>
                 let centre = (vec2(*min) + vec2(*max)) * 0.5;
                 let half = (vec2(*max) - vec2(*min)) * 0.5;
                 let face = centre + half.component_mul(&n);
-                let outline = [[min[0], min[1]], [max[0], min[1]], [max[0], max[1]], [min[0], max[1]]];
+                let outline = [
+                    [min[0], min[1]],
+                    [max[0], min[1]],
+                    [max[0], max[1]],
+                    [min[0], max[1]],
+                ];
                 for (i, j) in LatticePolygon::new(&outline, dx).cells() {
                     if taken.insert((i, j)) {
                         let x = vec2(cell_centre(i, j, dx));

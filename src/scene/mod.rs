@@ -23,7 +23,13 @@ impl fmt::Display for CaseError {
         if self.key.is_empty() {
             write!(f, "{}: {}", self.file.display(), self.reason)
         } else {
-            write!(f, "{}: `{}`: {}", self.file.display(), self.key, self.reason)
+            write!(
+                f,
+                "{}: `{}`: {}",
+                self.file.display(),
+                self.key,
+                self.reason
+            )
         }
     }
 }

@@ -47,9 +47,8 @@ pub fn update_stress(
     let spin = (l - l.transpose()) * 0.5;
     let vol_rate = strain_rate.trace();
     let e = deviator(&strain_rate, vol_rate);
-    let mut rate = spin * *sigma - *sigma * spin
-        + e * (2.0 * g)
-        + Matrix3::identity() * (k * vol_rate);
+    let mut rate =
+        spin * *sigma - *sigma * spin + e * (2.0 * g) + Matrix3::identity() * (k * vol_rate);
     let mut plastic = 0.0;
     if let Some(dp) = &mat.yield_criterion {
         let (i1, sqrt_j2) = invariants(sigma);
@@ -182,7 +181,10 @@ mod tests {
         let dp = mat.yield_criterion.unwrap();
         let tau_limit = dp.k_c + 3.0 * dp.alpha_phi * p;
         assert!((sigma[(0, 1)] - tau_limit).abs() < 1e-9 * tau_limit);
-        assert!((sigma.trace() + 3.0 * p).abs() < 1e-6 * p, "mean stress unchanged");
+        assert!(
+            (sigma.trace() + 3.0 * p).abs() < 1e-6 * p,
+            "mean stress unchanged"
+        );
     }
 
     #[test]
@@ -191,7 +193,8 @@ mod tests {
         let (c, phi, p) = (10e3, 20.0f64, 80e3);
         let mat = soil(c, phi, YieldMatch::PlaneStrainPsi0);
         let (sigma, _, _) = shear_to_failure(&mat, p);
-        let radius = ((0.5 * (sigma[(0, 0)] - sigma[(1, 1)])).powi(2) + sigma[(0, 1)].powi(2)).sqrt();
+        let radius =
+            ((0.5 * (sigma[(0, 0)] - sigma[(1, 1)])).powi(2) + sigma[(0, 1)].powi(2)).sqrt();
         let mc = c * phi.to_radians().cos() + p * phi.to_radians().sin();
         assert!((radius - mc).abs() < 1e-6 * mc, "{radius} vs {mc}");
         // the default (Bui 2008) match is weaker here by a few per cent

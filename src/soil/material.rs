@@ -16,7 +16,10 @@ impl DruckerPrager {
     pub fn new(cohesion: f64, phi_deg: f64, psi_deg: f64, matching: YieldMatch) -> Self {
         let bui = |angle_deg: f64| {
             let t = angle_deg.to_radians().tan();
-            (t / (9.0 + 12.0 * t * t).sqrt(), 3.0 / (9.0 + 12.0 * t * t).sqrt())
+            (
+                t / (9.0 + 12.0 * t * t).sqrt(),
+                3.0 / (9.0 + 12.0 * t * t).sqrt(),
+            )
         };
         let (alpha_psi, _) = bui(psi_deg);
         match matching {

@@ -161,7 +161,8 @@ impl<const D: usize> SoilStage<D> {
             });
         // a wall particle takes the density of the soil particle it faces: R scales as 1/ρ²,
         // so store ρ²R here and divide per pair
-        self.wall_artificial_stress.resize(walls.len(), SMatrix::zeros());
+        self.wall_artificial_stress
+            .resize(walls.len(), SMatrix::zeros());
         self.wall_artificial_stress
             .par_iter_mut()
             .enumerate()
@@ -193,8 +194,12 @@ impl<const D: usize> SoilStage<D> {
                     let grad = num.kernel.grad(&x_ij, r);
                     let rho_j = soil.density[j];
                     let c_bar = 0.5 * (c_i + sound[soil.material[j] as usize]);
-                    let pi_ij =
-                        viscosity(&(vi - soil.velocity[j]), &x_ij, c_bar, 0.5 * (rho_i + rho_j));
+                    let pi_ij = viscosity(
+                        &(vi - soil.velocity[j]),
+                        &x_ij,
+                        c_bar,
+                        0.5 * (rho_i + rho_j),
+                    );
                     let f_n = num.artificial_stress_weight(num.kernel.w(r));
                     let t = sigma_i
                         + in_plane::<D>(&soil.stress[j]) / (rho_j * rho_j)
@@ -289,6 +294,9 @@ mod tests {
         let r3 = artificial_stress::<3>(&sigma, 2.0, 0.5);
         assert!((r3.fixed_view::<2, 2>(0, 0) - expected).abs().max() < 1e-9);
         let compressive = Matrix3::identity() * -5.0;
-        assert_eq!(artificial_stress::<2>(&compressive, 2.0, 0.5), SMatrix::zeros());
+        assert_eq!(
+            artificial_stress::<2>(&compressive, 2.0, 0.5),
+            SMatrix::zeros()
+        );
     }
 }

@@ -1,0 +1,239 @@
+//! Compressed sparse row (CSR) storage for square sparse matrices.
+
+use rayon::prelude::*;
+
+use super::LinsolveError;
+
+/// Rows per rayon task in [`CsrMatrix::matvec`]; keeps task overhead small
+/// without hurting load balance for 1e3..1e6 rows.
+const MATVEC_MIN_ROWS: usize = 512;
+
+/// Square sparse matrix in CSR format.
+///
+/// Invariants (checked by [`CsrMatrix::from_rows`]): every row's columns are
+/// strictly increasing and in range, every row stores its diagonal entry, and
+/// every value is finite. Column indices are `u32` to halve the index traffic
+/// of the bandwidth-bound kernels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CsrMatrix {
+    n: usize,
+    row_ptr: Vec<usize>,
+    col: Vec<u32>,
+    val: Vec<f64>,
+}
+
+impl CsrMatrix {
+    /// Builds an `n × n` matrix (`n = rows.len()`) from per-row `(column,
+    /// value)` lists, each sorted by column and containing the diagonal.
+    ///
+    /// Rows are validated in parallel (the reported error is the one of the
+    /// lowest offending row) and then concatenated sequentially.
+    pub fn from_rows<R>(rows: &[R]) -> Result<Self, LinsolveError>
+    where
+        R: AsRef<[(usize, f64)]> + Sync,
+    {
+        let n = rows.len();
+        if u32::try_from(n).is_err() {
+            return Err(LinsolveError::TooLarge { n });
+        }
+        if let Some(err) = rows
+            .par_iter()
+            .enumerate()
+            .find_map_first(|(i, row)| check_row(n, i, row.as_ref()).err())
+        {
+            return Err(err);
+        }
+        let mut row_ptr = Vec::with_capacity(n + 1);
+        row_ptr.push(0);
+        let mut nnz = 0;
+        for row in rows {
+            nnz += row.as_ref().len();
+            row_ptr.push(nnz);
+        }
+        let mut col = Vec::with_capacity(nnz);
+        let mut val = Vec::with_capacity(nnz);
+        for row in rows {
+            // In range of u32: checked by `check_row` against n <= u32::MAX.
+            col.extend(row.as_ref().iter().map(|&(j, _)| j as u32));
+            val.extend(row.as_ref().iter().map(|&(_, v)| v));
+        }
+        Ok(Self {
+            n,
+            row_ptr,
+            col,
+            val,
+        })
+    }
+
+    /// Matrix dimension.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Number of stored entries.
+    pub fn nnz(&self) -> usize {
+        self.val.len()
+    }
+
+    /// Row pointers: row `i` occupies `row_ptr[i]..row_ptr[i + 1]`.
+    pub fn row_ptr(&self) -> &[usize] {
+        &self.row_ptr
+    }
+
+    /// Column indices of all stored entries, row by row.
+    pub fn col_idx(&self) -> &[u32] {
+        &self.col
+    }
+
+    /// Values of all stored entries, row by row.
+    pub fn values(&self) -> &[f64] {
+        &self.val
+    }
+
+    /// Columns and values of row `i`.
+    #[inline]
+    pub fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let range = self.row_ptr[i]..self.row_ptr[i + 1];
+        (&self.col[range.clone()], &self.val[range])
+    }
+
+    /// `(A x)_i`, summed in column order (deterministic).
+    #[inline]
+    pub(super) fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let (cols, vals) = self.row(i);
+        cols.iter()
+            .zip(vals)
+            .map(|(&j, &v)| v * x[j as usize])
+            .sum()
+    }
+
+    /// `y = A x`, rows in parallel. Each `y_i` is a sequential gather over
+    /// row `i`, so the result does not depend on the thread count.
+    pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        assert_eq!(x.len(), self.n, "matvec: x has the wrong length");
+        assert_eq!(y.len(), self.n, "matvec: y has the wrong length");
+        y.par_iter_mut()
+            .with_min_len(MATVEC_MIN_ROWS)
+            .enumerate()
+            .for_each(|(i, yi)| *yi = self.row_dot(i, x));
+    }
+
+    /// The diagonal entries `A_ii`.
+    pub fn diagonal(&self) -> Vec<f64> {
+        (0..self.n)
+            .into_par_iter()
+            .with_min_len(MATVEC_MIN_ROWS)
+            .map(|i| self.diagonal_position(i).1)
+            .collect()
+    }
+
+    /// Position (inside row `i`) and value of the diagonal entry.
+    #[inline]
+    pub(super) fn diagonal_position(&self, i: usize) -> (usize, f64) {
+        let (cols, vals) = self.row(i);
+        // The diagonal exists by construction (checked in `from_rows`).
+        let k = cols
+            .binary_search(&(i as u32))
+            .expect("CsrMatrix invariant: diagonal present");
+        (k, vals[k])
+    }
+
+    /// Whether `|A_ij − A_ji| <= tol · max(|A_ij|, |A_ji|)` for every stored
+    /// entry, an entry absent from the pattern counting as zero.
+    pub fn is_symmetric(&self, tol: f64) -> bool {
+        (0..self.n).into_par_iter().all(|i| {
+            let (cols, vals) = self.row(i);
+            cols.iter().zip(vals).all(|(&j, &a_ij)| {
+                let a_ji = self.entry(j as usize, i);
+                (a_ij - a_ji).abs() <= tol * a_ij.abs().max(a_ji.abs())
+            })
+        })
+    }
+
+    /// `A_ij`, zero when `(i, j)` is not stored.
+    fn entry(&self, i: usize, j: usize) -> f64 {
+        let (cols, vals) = self.row(i);
+        cols.binary_search(&(j as u32)).map_or(0.0, |k| vals[k])
+    }
+}
+
+/// Checks one row against the [`CsrMatrix`] invariants.
+fn check_row(n: usize, i: usize, row: &[(usize, f64)]) -> Result<(), LinsolveError> {
+    let mut has_diagonal = false;
+    let mut previous: Option<usize> = None;
+    for &(j, v) in row {
+        if j >= n {
+            return Err(LinsolveError::ColumnOutOfRange { row: i, col: j });
+        }
+        if previous.is_some_and(|p| p >= j) {
+            return Err(LinsolveError::UnsortedRow { row: i });
+        }
+        if !v.is_finite() {
+            return Err(LinsolveError::NonFiniteValue { row: i, col: j });
+        }
+        has_diagonal |= j == i;
+        previous = Some(j);
+    }
+    if has_diagonal {
+        Ok(())
+    } else {
+        Err(LinsolveError::MissingDiagonal { row: i })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_matrices::laplacian_5pt;
+    use super::*;
+
+    #[test]
+    fn builder_rejects_invalid_rows() {
+        let ok = vec![vec![(0, 2.0), (1, -1.0)], vec![(0, -1.0), (1, 2.0)]];
+        assert!(CsrMatrix::from_rows(&ok).is_ok());
+        let unsorted = vec![vec![(1, -1.0), (0, 2.0)], vec![(0, -1.0), (1, 2.0)]];
+        assert_eq!(
+            CsrMatrix::from_rows(&unsorted),
+            Err(LinsolveError::UnsortedRow { row: 0 })
+        );
+        let duplicate = vec![vec![(0, 2.0)], vec![(1, 1.0), (1, 2.0)]];
+        assert_eq!(
+            CsrMatrix::from_rows(&duplicate),
+            Err(LinsolveError::UnsortedRow { row: 1 })
+        );
+        let no_diag = vec![vec![(0, 2.0)], vec![(0, 2.0)]];
+        assert_eq!(
+            CsrMatrix::from_rows(&no_diag),
+            Err(LinsolveError::MissingDiagonal { row: 1 })
+        );
+        let out_of_range = vec![vec![(0, 2.0), (2, 1.0)], vec![(1, 2.0)]];
+        assert_eq!(
+            CsrMatrix::from_rows(&out_of_range),
+            Err(LinsolveError::ColumnOutOfRange { row: 0, col: 2 })
+        );
+        let nan = vec![vec![(0, f64::NAN)], vec![(1, 2.0)]];
+        assert_eq!(
+            CsrMatrix::from_rows(&nan),
+            Err(LinsolveError::NonFiniteValue { row: 0, col: 0 })
+        );
+    }
+
+    #[test]
+    fn matvec_diagonal_and_symmetry() {
+        // 3x3 grid, 5-point stencil: the centre row sums to zero, corners to 2.
+        let a = laplacian_5pt(3);
+        assert_eq!(a.n(), 9);
+        assert_eq!(a.nnz(), 9 + 2 * 12);
+        let mut y = vec![0.0; 9];
+        a.matvec(&[1.0; 9], &mut y);
+        assert_eq!(y, vec![2.0, 1.0, 2.0, 1.0, 0.0, 1.0, 2.0, 1.0, 2.0]);
+        assert_eq!(a.diagonal(), vec![4.0; 9]);
+        assert!(a.is_symmetric(0.0));
+
+        let skew =
+            CsrMatrix::from_rows(&[vec![(0, 2.0), (1, -1.0)], vec![(0, -1.1), (1, 2.0)]]).unwrap();
+        assert!(!skew.is_symmetric(1e-3));
+        assert!(skew.is_symmetric(0.1));
+        let one_sided = CsrMatrix::from_rows(&[vec![(0, 2.0), (1, -1.0)], vec![(1, 2.0)]]).unwrap();
+        assert!(!one_sided.is_symmetric(0.5));
+    }
+}

@@ -1,0 +1,1186 @@
+//! Bishop's simplified method of slices for 2D slope stability on circular slip
+//! surfaces, with a grid-and-refinement search for the critical circle.
+//!
+//! # Conventions
+//!
+//! * SI units: metres, pascals, N/m^3; friction angles in degrees in the input structs.
+//! * `x` to the right, `y` up. The slope faces `+x`: the ground is higher on the left, and
+//!   only slip masses that move downslope (towards `+x`) are analysed. A circle whose net
+//!   driving moment does not point downslope is rejected.
+//! * Polylines (ground surface, layer bottoms, phreatic line) must have strictly increasing
+//!   `x`. Layer bottoms and the phreatic line are extended horizontally beyond their end
+//!   points. The slip mass must lie inside the `x` range of the ground surface. Where the
+//!   lower half of the circle leaves the ground and re-enters it (e.g. just above the toe
+//!   and again beyond it), it cuts separate masses; only the widest is analysed.
+//! * Layer `k` occupies the region between the bottom of layer `k - 1` (or the ground
+//!   surface for the first layer) and its own `bottom`; a bottom that rises above the
+//!   boundary over it is clipped to that boundary (the layer pinches out there). An empty
+//!   `bottom` means the layer extends down to `firm_base_y`.
+//! * Circles that pass below `firm_base_y` are **rejected**, not clipped. Soil below the
+//!   bottom of the last layer (when that bottom is given and lies above the firm base) is
+//!   treated as firm too: a circle whose slice base lies below it is rejected (checked at
+//!   the slice base mid-points).
+//! * Pore pressure is hydrostatic below the phreatic line, `u = gamma_w (y_p - y)` where
+//!   positive. Ponded water is not modelled: the phreatic head is capped at the ground
+//!   surface. The same unit weight is used above and below the phreatic line.
+//!
+//! # Method
+//!
+//! The slip mass between the circle's entry (crest side) and exit (toe side) is cut into
+//! vertical slices. Slice edges are placed where the slip circle crosses a layer boundary,
+//! so each slice base lies in one layer; the rest of the base is divided evenly. A slice's
+//! weight `W` is the integral over its width of the unit weight of every layer in the
+//! column between the slip surface and the ground surface (3-point Gauss-Legendre on each
+//! piece between kinks of the layer geometry, so it is exact up to the curvature of the
+//! arc). Base inclination, pore pressure and strength are taken at the base mid-point.
+//!
+//! Bishop's simplified method (Bishop, A. W. (1955), "The use of the slip circle in the
+//! stability analysis of slopes", Géotechnique 5(1):7-17) neglects the vertical
+//! inter-slice shear forces and satisfies moment equilibrium about the circle centre and
+//! vertical equilibrium of each slice:
+//!
+//! ```text
+//!     F = sum[ (c b + (W - u b) tan phi) / m_alpha ] / sum[ W sin alpha ],
+//!     m_alpha = cos alpha + sin alpha tan phi / F,
+//! ```
+//!
+//! where `b` is the slice width and `alpha` the base inclination (positive where the base
+//! descends towards the toe). The equation is solved by fixed-point iteration from `F = 1`
+//! until `|dF| < 1e-6`. The effective normal term `W - u b` is floored at zero (no tension).
+//!
+//! **`m_alpha` guard.** For bases that rise steeply towards the exit (`alpha` strongly
+//! negative) `m_alpha` tends to zero and the base normal force, hence `F`, becomes
+//! unrealistically large, a known defect of the method (Whitman & Bailey 1967 suggest
+//! distrusting any slice with `m_alpha < 0.2`). Here, during the iteration `m_alpha` of
+//! frictional slices is floored at [`M_ALPHA_MIN`] to keep the iteration stable, and if at
+//! the converged `F` any frictional slice still has `m_alpha < M_ALPHA_MIN` the circle is
+//! rejected (`None`). Slices with `phi = 0` are exempt: there `c b / m_alpha` is just the
+//! cohesion times the base length.
+//!
+//! # Search
+//!
+//! [`critical_circle`] scans a grid of centres. For each centre the radius ranges from the
+//! distance to the ground surface (smallest circle that cuts it) to the circle tangent to
+//! the firm base; it is sampled at [`SearchOptions::radii`] evenly spaced values and the
+//! best sample is refined by golden-section search between its neighbours. The grid is then
+//! re-centred on the best centre found so far and shrunk by [`SearchOptions::shrink`];
+//! when the best centre of a level lies on the grid's edge, the grid is first moved
+//! without shrinking (at most `refinements` times), so the search can leave its initial
+//! grid.
+
+use serde::{Deserialize, Serialize};
+
+/// Unit weight of water used when a serialized section does not give one (N/m^3).
+pub const UNIT_WEIGHT_WATER: f64 = 9810.0;
+
+/// Smallest admissible `m_alpha` for a frictional slice (see the module docs).
+pub const M_ALPHA_MIN: f64 = 0.2;
+
+/// Convergence tolerance on the factor of safety.
+const FOS_TOLERANCE: f64 = 1e-6;
+/// Iteration cap of the Bishop fixed point.
+const MAX_ITERATIONS: usize = 200;
+/// 3-point Gauss-Legendre rule on [-1, 1]: (node, weight).
+const GAUSS3: [(f64, f64); 3] = [
+    (-0.774_596_669_241_483_4, 5.0 / 9.0),
+    (0.0, 8.0 / 9.0),
+    (0.774_596_669_241_483_4, 5.0 / 9.0),
+];
+/// 1 / golden ratio.
+const INV_PHI: f64 = 0.618_033_988_749_894_8;
+
+fn default_unit_weight_water() -> f64 {
+    UNIT_WEIGHT_WATER
+}
+
+/// One Mohr-Coulomb soil layer.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SoilLayer {
+    /// Label, for reports only.
+    pub name: String,
+    /// Lower boundary polyline (x increasing); empty: down to the firm base.
+    #[serde(default)]
+    pub bottom: Vec<[f64; 2]>,
+    /// Effective cohesion c' (Pa).
+    pub cohesion: f64,
+    /// Effective friction angle phi' (degrees).
+    pub friction_angle_deg: f64,
+    /// Unit weight (N/m^3), used above and below the phreatic line.
+    pub unit_weight: f64,
+}
+
+/// A 2D slope cross-section facing `+x`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SlopeSection {
+    /// Ground surface polyline, x strictly increasing, left to right.
+    pub surface: Vec<[f64; 2]>,
+    /// Layers from top to bottom.
+    pub layers: Vec<SoilLayer>,
+    /// Elevation of the firm base; circles passing below it are rejected.
+    pub firm_base_y: f64,
+    /// Phreatic line (x strictly increasing); `None` for a dry slope.
+    #[serde(default)]
+    pub phreatic_line: Option<Vec<[f64; 2]>>,
+    /// Unit weight of water (N/m^3).
+    #[serde(default = "default_unit_weight_water")]
+    pub unit_weight_water: f64,
+}
+
+impl SlopeSection {
+    /// A dry section of one soil down to the firm base.
+    pub fn homogeneous(
+        surface: Vec<[f64; 2]>,
+        firm_base_y: f64,
+        cohesion: f64,
+        friction_angle_deg: f64,
+        unit_weight: f64,
+    ) -> Self {
+        SlopeSection {
+            surface,
+            layers: vec![SoilLayer {
+                name: "soil".to_string(),
+                bottom: Vec::new(),
+                cohesion,
+                friction_angle_deg,
+                unit_weight,
+            }],
+            firm_base_y,
+            phreatic_line: None,
+            unit_weight_water: UNIT_WEIGHT_WATER,
+        }
+    }
+}
+
+/// A slip circle: centre `(xc, yc)`, radius `r`. Only its lower half is used.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Circle {
+    /// Centre x (m).
+    pub xc: f64,
+    /// Centre y (m).
+    pub yc: f64,
+    /// Radius (m).
+    pub r: f64,
+}
+
+/// The critical circle found by [`critical_circle`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SlipResult {
+    /// Bishop simplified factor of safety.
+    pub fos: f64,
+    /// The critical circle.
+    pub circle: Circle,
+    /// Upslope (crest side) intersection of the circle with the ground surface.
+    pub entry: [f64; 2],
+    /// Downslope (toe side) intersection of the circle with the ground surface.
+    pub exit: [f64; 2],
+}
+
+/// A rectangular grid of trial centres: `n` x `n` points spanning `x[0]..x[1]` and
+/// `y[0]..y[1]` (at least 3 x 3 is used).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CentreGrid {
+    /// Range of centre x (m).
+    pub x: [f64; 2],
+    /// Range of centre y (m).
+    pub y: [f64; 2],
+    /// Points per axis.
+    pub n: usize,
+}
+
+/// Options of the critical-circle search.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SearchOptions {
+    /// Target number of slices (more are used when the base crosses many layers).
+    pub slices: usize,
+    /// Initial grid of centres.
+    pub grid: CentreGrid,
+    /// Number of grid refinements (each shrinks the grid by `shrink`).
+    pub refinements: usize,
+    /// Radii sampled per centre before golden-section refinement (at least 2 are used).
+    pub radii: usize,
+    /// Shrink factor of the grid per refinement (at least 1.5 is used).
+    pub shrink: f64,
+}
+
+/// Bishop simplified factor of safety of one circle, with about `slices` slices
+/// (at least one per stretch of base lying in one layer).
+///
+/// Returns `None` when the section is invalid or the circle does not cut a valid slip
+/// mass: it misses the ground, its mass would extend past the ends of the surface
+/// polyline or overhang (the ground rises above the centre inside the circle), it passes
+/// below the firm base, the mass would move upslope, a frictional slice violates the
+/// `m_alpha` guard, or the iteration fails to converge.
+pub fn factor_of_safety(section: &SlopeSection, circle: &Circle, slices: usize) -> Option<f64> {
+    Model::new(section)?
+        .evaluate(circle, slices)
+        .map(|trial| trial.fos)
+}
+
+/// Searches for the circle with the smallest factor of safety (see the module docs).
+/// Returns `None` when no trial circle is valid.
+pub fn critical_circle(section: &SlopeSection, opts: &SearchOptions) -> Option<SlipResult> {
+    let model = Model::new(section)?;
+    let n = opts.grid.n.max(3);
+    let shrink = opts.shrink.max(1.5);
+    let mut centre = [
+        0.5 * (opts.grid.x[0] + opts.grid.x[1]),
+        0.5 * (opts.grid.y[0] + opts.grid.y[1]),
+    ];
+    let mut half = [
+        0.5 * (opts.grid.x[1] - opts.grid.x[0]).abs(),
+        0.5 * (opts.grid.y[1] - opts.grid.y[0]).abs(),
+    ];
+    let mut best: Option<(f64, Circle)> = None;
+    let (mut levels, mut shifts) = (0, 0);
+    loop {
+        let mut moved_to_edge = false;
+        if let Some((fos, circle, on_edge)) = model.scan_grid(opts, centre, half, n) {
+            if best.is_none_or(|(f, _)| fos < f) {
+                best = Some((fos, circle));
+                moved_to_edge = on_edge;
+            }
+        }
+        let (_, circle) = best?;
+        if levels >= opts.refinements {
+            break;
+        }
+        centre = [circle.xc, circle.yc];
+        if moved_to_edge && shifts < opts.refinements {
+            shifts += 1;
+        } else {
+            half = [half[0] / shrink, half[1] / shrink];
+            levels += 1;
+        }
+    }
+    let (_, circle) = best?;
+    let trial = model.evaluate(&circle, opts.slices)?;
+    Some(SlipResult {
+        fos: trial.fos,
+        circle,
+        entry: trial.entry,
+        exit: trial.exit,
+    })
+}
+
+/// Search options with a centre grid placed above the slope from its geometry: with `H`
+/// the height of the ground surface and the crest/toe the last highest / first lowest
+/// surface vertices, centres span from `H/2` left of the crest to `H/2` right of the toe
+/// and from `0.2 H` to `2 max(H, L/2)` above the crest (`L` the horizontal extent of the
+/// slope face). 50 slices, 10 x 10 centres, 6 refinements by 2.5x, 20 radii per centre.
+pub fn default_search(section: &SlopeSection) -> SearchOptions {
+    let s = &section.surface;
+    let top = s.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+    let bottom = s.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+    let (x_first, x_last) = match (s.first(), s.last()) {
+        (Some(a), Some(b)) => (a[0], b[0]),
+        _ => (0.0, 0.0),
+    };
+    let height = top - bottom;
+    let tol = 1e-6 * height.abs();
+    let x_toe = s
+        .iter()
+        .find(|p| p[1] <= bottom + tol)
+        .map_or(x_last, |p| p[0]);
+    let x_crest = s
+        .iter()
+        .filter(|p| p[0] <= x_toe && p[1] >= top - tol)
+        .map(|p| p[0])
+        .fold(x_first, f64::max);
+    let h = if height > 0.0 {
+        height
+    } else {
+        0.25 * (x_last - x_first).abs().max(1.0)
+    };
+    let top = if top.is_finite() { top } else { 0.0 };
+    let face = (x_toe - x_crest).max(0.0);
+    SearchOptions {
+        slices: 50,
+        grid: CentreGrid {
+            x: [x_crest - 0.5 * h, x_toe + 0.5 * h],
+            y: [top + 0.2 * h, top + 2.0 * h.max(0.5 * face)],
+            n: 10,
+        },
+        refinements: 6,
+        radii: 20,
+        shrink: 2.5,
+    }
+}
+
+/// Piecewise-linear `y(x)` through `pts` (x strictly increasing), constant beyond the ends.
+fn interp(pts: &[[f64; 2]], x: f64) -> f64 {
+    let last = pts.len() - 1;
+    if x <= pts[0][0] {
+        return pts[0][1];
+    }
+    if x >= pts[last][0] {
+        return pts[last][1];
+    }
+    let i = pts.partition_point(|p| p[0] <= x);
+    let (a, b) = (pts[i - 1], pts[i]);
+    a[1] + (b[1] - a[1]) * (x - a[0]) / (b[0] - a[0])
+}
+
+/// `v >= 0` and finite (false for NaN).
+fn finite_non_negative(v: f64) -> bool {
+    v >= 0.0 && v.is_finite()
+}
+
+fn valid_polyline(pts: &[[f64; 2]]) -> bool {
+    !pts.is_empty()
+        && pts.iter().all(|p| p[0].is_finite() && p[1].is_finite())
+        && pts.windows(2).all(|w| w[1][0] > w[0][0])
+}
+
+/// `y` of the lower half of the circle at `x` (clamped to the centre height outside it).
+fn arc_y(c: &Circle, x: f64) -> f64 {
+    let dx = x - c.xc;
+    c.yc - (c.r * c.r - dx * dx).max(0.0).sqrt()
+}
+
+/// Appends the `x` of every intersection of the lower half of the circle with `pts`.
+fn arc_crossings(pts: &[[f64; 2]], c: &Circle, out: &mut Vec<f64>) {
+    const T_TOL: f64 = 1e-9;
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let f = [a[0] - c.xc, a[1] - c.yc];
+        let qa = d[0] * d[0] + d[1] * d[1];
+        let qb = 2.0 * (f[0] * d[0] + f[1] * d[1]);
+        let qc = f[0] * f[0] + f[1] * f[1] - c.r * c.r;
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc < 0.0 {
+            continue;
+        }
+        let sq = disc.sqrt();
+        for t in [(-qb - sq) / (2.0 * qa), (-qb + sq) / (2.0 * qa)] {
+            if (-T_TOL..=1.0 + T_TOL).contains(&t) {
+                let t = t.clamp(0.0, 1.0);
+                if a[1] + t * d[1] <= c.yc {
+                    out.push(a[0] + t * d[0]);
+                }
+            }
+        }
+    }
+}
+
+/// `x` where the piecewise-linear functions `a` and `b` cross.
+fn polyline_crossings(a: &[[f64; 2]], b: &[[f64; 2]], out: &mut Vec<f64>) {
+    let mut xs: Vec<f64> = a.iter().chain(b).map(|p| p[0]).collect();
+    sort_dedup(&mut xs, 0.0);
+    for w in xs.windows(2) {
+        let d0 = interp(a, w[0]) - interp(b, w[0]);
+        let d1 = interp(a, w[1]) - interp(b, w[1]);
+        if d0 * d1 < 0.0 {
+            out.push(w[0] + (w[1] - w[0]) * d0 / (d0 - d1));
+        }
+    }
+}
+
+/// Sorts and removes values closer than `tol` to their predecessor.
+fn sort_dedup(xs: &mut Vec<f64>, tol: f64) {
+    xs.sort_by(f64::total_cmp);
+    xs.dedup_by(|b, a| *b - *a <= tol);
+}
+
+fn distance_to_polyline(pts: &[[f64; 2]], p: [f64; 2]) -> f64 {
+    pts.windows(2)
+        .map(|w| {
+            let (a, b) = (w[0], w[1]);
+            let d = [b[0] - a[0], b[1] - a[1]];
+            let t = (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / (d[0] * d[0] + d[1] * d[1]))
+                .clamp(0.0, 1.0);
+            (p[0] - a[0] - t * d[0]).hypot(p[1] - a[1] - t * d[1])
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[derive(Clone, Copy)]
+struct Soil {
+    cohesion: f64,
+    tan_phi: f64,
+    unit_weight: f64,
+}
+
+/// What one slice base contributes to the Bishop sums.
+#[derive(Clone, Copy)]
+struct BaseSlice {
+    /// c b + max(W - u b, 0) tan phi.
+    numerator: f64,
+    sin_a: f64,
+    cos_a: f64,
+    tan_phi: f64,
+}
+
+struct Trial {
+    fos: f64,
+    entry: [f64; 2],
+    exit: [f64; 2],
+}
+
+/// A validated section, prepared for repeated evaluation.
+struct Model<'a> {
+    surface: &'a [[f64; 2]],
+    /// Layer bottoms, extended to cover the surface's x range (empty: the firm base).
+    bottoms: Vec<Vec<[f64; 2]>>,
+    soils: Vec<Soil>,
+    phreatic: Option<&'a [[f64; 2]]>,
+    unit_weight_water: f64,
+    firm_base_y: f64,
+    /// Sorted x of every kink of the layered geometry (vertices and crossings).
+    kinks: Vec<f64>,
+    /// Geometric tolerance (m).
+    eps: f64,
+}
+
+impl<'a> Model<'a> {
+    fn new(section: &'a SlopeSection) -> Option<Self> {
+        let surface = section.surface.as_slice();
+        if surface.len() < 2 || !valid_polyline(surface) || section.layers.is_empty() {
+            return None;
+        }
+        if !section.firm_base_y.is_finite() || !finite_non_negative(section.unit_weight_water) {
+            return None;
+        }
+        let phreatic = section.phreatic_line.as_deref();
+        if phreatic.is_some_and(|p| !valid_polyline(p)) {
+            return None;
+        }
+        let (x0, xn) = (surface[0][0], surface[surface.len() - 1][0]);
+        let mut bottoms = Vec::with_capacity(section.layers.len());
+        let mut soils = Vec::with_capacity(section.layers.len());
+        for layer in &section.layers {
+            let phi = layer.friction_angle_deg;
+            let valid = finite_non_negative(layer.cohesion)
+                && (0.0..90.0).contains(&phi)
+                && finite_non_negative(layer.unit_weight);
+            if !valid {
+                return None;
+            }
+            soils.push(Soil {
+                cohesion: layer.cohesion,
+                tan_phi: phi.to_radians().tan(),
+                unit_weight: layer.unit_weight,
+            });
+            let mut bottom = if layer.bottom.is_empty() {
+                vec![[x0, section.firm_base_y], [xn, section.firm_base_y]]
+            } else if valid_polyline(&layer.bottom) {
+                layer.bottom.clone()
+            } else {
+                return None;
+            };
+            let (first, last) = (bottom[0], bottom[bottom.len() - 1]);
+            if first[0] > x0 {
+                bottom.insert(0, [x0, first[1]]);
+            }
+            if last[0] < xn {
+                bottom.push([xn, last[1]]);
+            }
+            bottoms.push(bottom);
+        }
+        let mut kinks: Vec<f64> = surface.iter().map(|p| p[0]).collect();
+        for (k, bottom) in bottoms.iter().enumerate() {
+            kinks.extend(bottom.iter().map(|p| p[0]));
+            polyline_crossings(surface, bottom, &mut kinks);
+            for upper in &bottoms[..k] {
+                polyline_crossings(upper, bottom, &mut kinks);
+            }
+        }
+        kinks.retain(|x| (x0..=xn).contains(x));
+        let y_span = surface
+            .iter()
+            .map(|p| (p[1] - section.firm_base_y).abs())
+            .fold(0.0, f64::max);
+        let eps = 1e-9 * ((xn - x0) + y_span);
+        sort_dedup(&mut kinks, eps);
+        Some(Model {
+            surface,
+            bottoms,
+            soils,
+            phreatic,
+            unit_weight_water: section.unit_weight_water,
+            firm_base_y: section.firm_base_y,
+            kinks,
+            eps,
+        })
+    }
+
+    /// Entry and exit `x` of the slip mass cut by the lower arc, or `None`.
+    ///
+    /// Where the arc leaves the ground and re-enters it, it cuts several separate masses;
+    /// the widest one is analysed (each mass can only move on its own). The firm base is
+    /// checked along the whole part of the arc that lies under the ground.
+    fn slip_mass(&self, c: &Circle) -> Option<(f64, f64)> {
+        let s = self.surface;
+        let lo = (c.xc - c.r).max(s[0][0]);
+        let hi = (c.xc + c.r).min(s[s.len() - 1][0]);
+        if hi - lo <= self.eps {
+            return None;
+        }
+        let gap = |x: f64| interp(s, x) - arc_y(c, x);
+        // Ground above the arc at an end of the range: the mass would overhang (surface
+        // above the centre inside the circle) or be cut off by the end of the section.
+        if gap(lo) > self.eps || gap(hi) > self.eps {
+            return None;
+        }
+        let mut xs = vec![lo, hi];
+        arc_crossings(s, c, &mut xs);
+        xs.retain(|x| (lo..=hi).contains(x));
+        sort_dedup(&mut xs, self.eps);
+        // Contiguous stretches with ground above the arc (touching stretches merged).
+        let mut masses: Vec<(f64, f64)> = Vec::new();
+        for w in xs.windows(2) {
+            if w[1] - w[0] > self.eps && gap(0.5 * (w[0] + w[1])) > 0.0 {
+                match masses.last_mut() {
+                    Some(last) if w[0] - last.1 <= self.eps => last.1 = w[1],
+                    _ => masses.push((w[0], w[1])),
+                }
+            }
+        }
+        let below_firm_base = |&(entry, exit): &(f64, f64)| {
+            let lowest = if (entry..=exit).contains(&c.xc) {
+                c.yc - c.r
+            } else {
+                arc_y(c, entry).min(arc_y(c, exit))
+            };
+            lowest < self.firm_base_y - self.eps
+        };
+        if masses.iter().any(below_firm_base) {
+            return None;
+        }
+        masses
+            .into_iter()
+            .max_by(|a, b| (a.1 - a.0).total_cmp(&(b.1 - b.0)))
+    }
+
+    /// Weight per unit width of the soil column above the arc level `y_arc` at `x`.
+    fn column_load(&self, x: f64, y_arc: f64) -> f64 {
+        let mut top = interp(self.surface, x);
+        let mut load = 0.0;
+        for (soil, bottom) in self.soils.iter().zip(&self.bottoms) {
+            if top <= y_arc {
+                break;
+            }
+            let bot = interp(bottom, x).min(top);
+            load += soil.unit_weight * (top - bot.max(y_arc));
+            top = bot;
+        }
+        load
+    }
+
+    fn column_weight(&self, c: &Circle, a: f64, b: f64) -> f64 {
+        let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+        GAUSS3
+            .iter()
+            .map(|&(t, w)| {
+                let x = mid + half * t;
+                w * self.column_load(x, arc_y(c, x))
+            })
+            .sum::<f64>()
+            * half
+    }
+
+    /// The layer containing the point, or `None` below the deepest layer.
+    fn soil_at(&self, x: f64, y: f64) -> Option<Soil> {
+        let mut top = interp(self.surface, x);
+        for (soil, bottom) in self.soils.iter().zip(&self.bottoms) {
+            let bot = interp(bottom, x).min(top);
+            if y >= bot - self.eps {
+                return Some(*soil);
+            }
+            top = bot;
+        }
+        None
+    }
+
+    fn pore_pressure(&self, x: f64, y: f64) -> f64 {
+        self.phreatic.map_or(0.0, |p| {
+            let head = interp(p, x).min(interp(self.surface, x)) - y;
+            self.unit_weight_water * head.max(0.0)
+        })
+    }
+
+    /// Slice edges: `slices` spread over the stretches of base between layer crossings.
+    fn slice_edges(&self, c: &Circle, entry: f64, exit: f64, slices: usize) -> Vec<f64> {
+        let mut stops = vec![entry, exit];
+        for bottom in &self.bottoms {
+            arc_crossings(bottom, c, &mut stops);
+        }
+        stops.retain(|x| (entry..=exit).contains(x));
+        sort_dedup(&mut stops, self.eps);
+        let total = exit - entry;
+        let ideal: Vec<f64> = stops
+            .windows(2)
+            .map(|w| slices as f64 * (w[1] - w[0]) / total)
+            .collect();
+        let mut counts: Vec<usize> = ideal.iter().map(|v| (v.floor() as usize).max(1)).collect();
+        let mut missing = slices.saturating_sub(counts.iter().sum());
+        let mut order: Vec<usize> = (0..counts.len()).collect();
+        order.sort_by(|&i, &j| {
+            (ideal[j] - ideal[j].floor()).total_cmp(&(ideal[i] - ideal[i].floor()))
+        });
+        for &i in order.iter().cycle() {
+            if missing == 0 {
+                break;
+            }
+            counts[i] += 1;
+            missing -= 1;
+        }
+        let mut edges = vec![entry];
+        for (w, &m) in stops.windows(2).zip(&counts) {
+            let step = (w[1] - w[0]) / m as f64;
+            edges.extend((1..m).map(|j| w[0] + step * j as f64));
+            edges.push(w[1]);
+        }
+        edges
+    }
+
+    fn evaluate(&self, c: &Circle, slices: usize) -> Option<Trial> {
+        if !(c.r > 0.0 && c.r.is_finite() && c.xc.is_finite() && c.yc.is_finite()) {
+            return None;
+        }
+        let (entry, exit) = self.slip_mass(c)?;
+        let edges = self.slice_edges(c, entry, exit, slices.max(1));
+        let breaks = &self.kinks[self.kinks.partition_point(|x| *x <= entry)
+            ..self.kinks.partition_point(|x| *x < exit)];
+        let mut next_break = 0;
+        let mut driving = 0.0;
+        let mut bases = Vec::with_capacity(edges.len());
+        for w in edges.windows(2) {
+            let (xa, xb) = (w[0], w[1]);
+            let mut weight = 0.0;
+            let mut start = xa;
+            while next_break < breaks.len() && breaks[next_break] < xb {
+                if breaks[next_break] > start {
+                    weight += self.column_weight(c, start, breaks[next_break]);
+                    start = breaks[next_break];
+                }
+                next_break += 1;
+            }
+            weight += self.column_weight(c, start, xb);
+            let (xm, width) = (0.5 * (xa + xb), xb - xa);
+            let y_base = arc_y(c, xm);
+            let sin_a = (c.xc - xm) / c.r;
+            let cos_a = (c.yc - y_base) / c.r;
+            driving += weight * sin_a;
+            let soil = self.soil_at(xm, y_base)?;
+            let effective = (weight - self.pore_pressure(xm, y_base) * width).max(0.0);
+            bases.push(BaseSlice {
+                numerator: soil.cohesion * width + effective * soil.tan_phi,
+                sin_a,
+                cos_a,
+                tan_phi: soil.tan_phi,
+            });
+        }
+        if driving <= 0.0 {
+            return None;
+        }
+        Some(Trial {
+            fos: bishop_iteration(&bases, driving)?,
+            entry: [entry, arc_y(c, entry)],
+            exit: [exit, arc_y(c, exit)],
+        })
+    }
+
+    /// Best circle over radii for one centre: `(fos, r)`.
+    fn best_radius(&self, xc: f64, yc: f64, opts: &SearchOptions) -> Option<(f64, f64)> {
+        let r_lo = distance_to_polyline(self.surface, [xc, yc]);
+        let r_hi = yc - self.firm_base_y;
+        if r_hi <= r_lo {
+            return None;
+        }
+        let fos = |r: f64| {
+            self.evaluate(&Circle { xc, yc, r }, opts.slices)
+                .map_or(f64::INFINITY, |t| t.fos)
+        };
+        let m = opts.radii.max(2);
+        let step = (r_hi - r_lo) / m as f64;
+        let radius = |j: usize| if j == m { r_hi } else { r_lo + step * j as f64 };
+        let (mut best_f, mut best_r, mut best_j) = (f64::INFINITY, r_hi, m);
+        for j in 1..=m {
+            let f = fos(radius(j));
+            if f < best_f {
+                (best_f, best_r, best_j) = (f, radius(j), j);
+            }
+        }
+        if !best_f.is_finite() {
+            return None;
+        }
+        let (mut a, mut b) = (radius(best_j - 1), radius((best_j + 1).min(m)));
+        let mut x1 = b - INV_PHI * (b - a);
+        let mut x2 = a + INV_PHI * (b - a);
+        let (mut f1, mut f2) = (fos(x1), fos(x2));
+        while b - a > 1e-4 * step {
+            if f1 <= f2 {
+                (b, x2, f2) = (x2, x1, f1);
+                x1 = b - INV_PHI * (b - a);
+                f1 = fos(x1);
+            } else {
+                (a, x1, f1) = (x1, x2, f2);
+                x2 = a + INV_PHI * (b - a);
+                f2 = fos(x2);
+            }
+        }
+        for (f, r) in [(f1, x1), (f2, x2)] {
+            if f < best_f {
+                (best_f, best_r) = (f, r);
+            }
+        }
+        Some((best_f, best_r))
+    }
+
+    /// Best circle over an `n` x `n` grid: `(fos, circle, centre on the grid's edge)`.
+    fn scan_grid(
+        &self,
+        opts: &SearchOptions,
+        centre: [f64; 2],
+        half: [f64; 2],
+        n: usize,
+    ) -> Option<(f64, Circle, bool)> {
+        let mut best: Option<(f64, Circle, bool)> = None;
+        let coord = |k: usize, axis: usize| {
+            centre[axis] - half[axis] + 2.0 * half[axis] * k as f64 / (n - 1) as f64
+        };
+        for i in 0..n {
+            for j in 0..n {
+                let (xc, yc) = (coord(i, 0), coord(j, 1));
+                if let Some((f, r)) = self.best_radius(xc, yc, opts) {
+                    if best.is_none_or(|b| f < b.0) {
+                        let edge = i == 0 || j == 0 || i == n - 1 || j == n - 1;
+                        best = Some((f, Circle { xc, yc, r }, edge));
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Solves Bishop's equation for `F` (see the module docs for the `m_alpha` guard).
+fn bishop_iteration(bases: &[BaseSlice], driving: f64) -> Option<f64> {
+    let m_alpha = |s: &BaseSlice, f: f64| s.cos_a + s.sin_a * s.tan_phi / f;
+    // Only frictional bases are floored; without friction m_alpha = cos(alpha) > 0.
+    let floor = |s: &BaseSlice| if s.tan_phi > 0.0 { M_ALPHA_MIN } else { 0.0 };
+    let mut fos = 1.0;
+    for _ in 0..MAX_ITERATIONS {
+        let resisting: f64 = bases
+            .iter()
+            .map(|s| s.numerator / m_alpha(s, fos).max(floor(s)))
+            .sum();
+        let next = resisting / driving;
+        if next <= 0.0 {
+            return Some(0.0); // no strength at all
+        }
+        if (next - fos).abs() < FOS_TOLERANCE {
+            let guarded = bases
+                .iter()
+                .all(|s| s.numerator == 0.0 || m_alpha(s, next) >= floor(s));
+            return guarded.then_some(next);
+        }
+        fos = next;
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const KPA: f64 = 1e3;
+    const KN: f64 = 1e3;
+
+    /// griffiths_lane_1999_ex1 from shared/validation-data/slope_fos_references.csv.
+    fn griffiths_lane() -> SlopeSection {
+        SlopeSection::homogeneous(
+            vec![[0.0, 10.0], [12.0, 10.0], [32.0, 0.0], [44.0, 0.0]],
+            0.0,
+            10.0 * KPA,
+            20.0,
+            20.0 * KN,
+        )
+    }
+
+    /// acads_ex1a from shared/validation-data/slope_fos_references.csv.
+    fn acads() -> SlopeSection {
+        SlopeSection::homogeneous(
+            vec![[0.0, 35.0], [20.0, 35.0], [40.0, 25.0], [50.0, 25.0]],
+            20.0,
+            3.0 * KPA,
+            19.6,
+            20.0 * KN,
+        )
+    }
+
+    fn report(name: &str, r: &SlipResult) {
+        println!(
+            "{name}: F = {:.5}, centre = ({:.3}, {:.3}), r = {:.3}, entry = ({:.3}, {:.3}), exit = ({:.3}, {:.3})",
+            r.fos, r.circle.xc, r.circle.yc, r.circle.r, r.entry[0], r.entry[1], r.exit[0], r.exit[1]
+        );
+    }
+
+    /// Area and first moment `int x dA` of a simple closed polygon (shoelace).
+    fn area_and_moment(poly: &[[f64; 2]]) -> (f64, f64) {
+        let (mut area, mut moment) = (0.0, 0.0);
+        for (i, a) in poly.iter().enumerate() {
+            let b = poly[(i + 1) % poly.len()];
+            let cross = a[0] * b[1] - b[0] * a[1];
+            area += 0.5 * cross;
+            moment += (a[0] + b[0]) * cross / 6.0;
+        }
+        (area.abs(), moment * area.signum())
+    }
+
+    /// Sutherland-Hodgman clip of a polygon to the half-plane `keep_above == (y >= y0)`.
+    fn clip(poly: &[[f64; 2]], y0: f64, keep_above: bool) -> Vec<[f64; 2]> {
+        let inside = |p: [f64; 2]| (p[1] >= y0) == keep_above;
+        let mut out = Vec::new();
+        for (i, &a) in poly.iter().enumerate() {
+            let b = poly[(i + 1) % poly.len()];
+            if inside(a) {
+                out.push(a);
+            }
+            if inside(a) != inside(b) {
+                let t = (y0 - a[1]) / (b[1] - a[1]);
+                out.push([a[0] + t * (b[0] - a[0]), y0]);
+            }
+        }
+        out
+    }
+
+    /// Hand-check circle on the Griffiths & Lane profile: centre (22, 18) through the toe
+    /// (32, 0); it enters the crest at x = 22 - sqrt(360) and cuts the face only at the toe.
+    fn hand_circle() -> Circle {
+        Circle {
+            xc: 22.0,
+            yc: 18.0,
+            r: 424f64.sqrt(),
+        }
+    }
+
+    /// The slip mass of `hand_circle` as a dense polygon (arc in 20 000 chords).
+    fn hand_mass() -> Vec<[f64; 2]> {
+        let c = hand_circle();
+        let entry = [c.xc - 360f64.sqrt(), 10.0];
+        let mut poly = vec![entry, [12.0, 10.0], [32.0, 0.0]];
+        let (t_exit, t_entry) = (
+            ((32.0 - c.xc) / c.r).asin(),
+            ((entry[0] - c.xc) / c.r).asin(),
+        );
+        let n = 20_000;
+        for k in 1..n {
+            let t = t_exit + (t_entry - t_exit) * k as f64 / n as f64;
+            poly.push([c.xc + c.r * t.sin(), c.yc - c.r * t.cos()]);
+        }
+        poly
+    }
+
+    /// Base angle range (measured from the downward vertical) of `hand_circle`.
+    fn hand_angles() -> (f64, f64) {
+        let c = hand_circle();
+        (
+            ((-(360f64.sqrt())) / c.r).asin(),
+            ((32.0 - c.xc) / c.r).asin(),
+        )
+    }
+
+    /// With phi = 0 Bishop's F is the moment ratio c L r / (W d); here L, W and W d come from
+    /// the exact arc angles and a dense polygon of the slip mass.
+    #[test]
+    fn phi_zero_matches_moment_ratio() {
+        let c = hand_circle();
+        let (cohesion, gamma) = (20.0 * KPA, 18.0 * KN);
+        let mut s = griffiths_lane();
+        s.firm_base_y = -10.0;
+        s.layers[0].cohesion = cohesion;
+        s.layers[0].friction_angle_deg = 0.0;
+        s.layers[0].unit_weight = gamma;
+        let (t_entry, t_exit) = hand_angles();
+        let length = c.r * (t_exit - t_entry);
+        let (area, moment_x) = area_and_moment(&hand_mass());
+        let expected = cohesion * length * c.r / (gamma * (c.xc * area - moment_x));
+        let fos = factor_of_safety(&s, &c, 50).expect("valid circle");
+        let fine = factor_of_safety(&s, &c, 800).expect("valid circle");
+        println!("phi = 0 hand check: F = {fos:.6} (50 slices), {fine:.6} (800), moment ratio = {expected:.6}");
+        assert!((fos / expected - 1.0).abs() < 1e-3, "{fos} vs {expected}");
+        // The slice discretisation error falls as 1/n^2.
+        assert!((fine / expected - 1.0).abs() < 1e-5, "{fine} vs {expected}");
+    }
+
+    /// Two layers (boundary y = 5) with different c and unit weight, phi = 0:
+    /// F = r (c1 L1 + c2 L2) / (gamma1 M1 + gamma2 M2), each part computed independently.
+    #[test]
+    fn layered_phi_zero_matches_moment_ratio() {
+        let c = hand_circle();
+        let (c1, g1, c2, g2) = (20.0 * KPA, 18.0 * KN, 45.0 * KPA, 21.0 * KN);
+        let mut s = griffiths_lane();
+        s.firm_base_y = -10.0;
+        s.layers = vec![
+            SoilLayer {
+                name: "upper".into(),
+                bottom: vec![[0.0, 5.0], [44.0, 5.0]],
+                cohesion: c1,
+                friction_angle_deg: 0.0,
+                unit_weight: g1,
+            },
+            SoilLayer {
+                name: "lower".into(),
+                bottom: Vec::new(),
+                cohesion: c2,
+                friction_angle_deg: 0.0,
+                unit_weight: g2,
+            },
+        ];
+        // The arc is above y = 5 where |angle| > acos((yc - 5) / r); only on the crest side.
+        let (t_entry, t_exit) = hand_angles();
+        let t5 = ((c.yc - 5.0) / c.r).acos();
+        assert!(t_exit < t5 && t_entry < -t5);
+        let l1 = c.r * (-t5 - t_entry);
+        let l2 = c.r * (t_exit + t5);
+        let mass = hand_mass();
+        let moment = |poly: Vec<[f64; 2]>| {
+            let (a, mx) = area_and_moment(&poly);
+            c.xc * a - mx
+        };
+        let (m1, m2) = (
+            moment(clip(&mass, 5.0, true)),
+            moment(clip(&mass, 5.0, false)),
+        );
+        let expected = c.r * (c1 * l1 + c2 * l2) / (g1 * m1 + g2 * m2);
+        let fos = factor_of_safety(&s, &c, 50).expect("valid circle");
+        let fine = factor_of_safety(&s, &c, 800).expect("valid circle");
+        println!("layered phi = 0 hand check: F = {fos:.6} (50 slices), {fine:.6} (800), moment ratio = {expected:.6}");
+        assert!((fos / expected - 1.0).abs() < 1e-3, "{fos} vs {expected}");
+        assert!((fine / expected - 1.0).abs() < 1e-5, "{fine} vs {expected}");
+    }
+
+    /// A circle that exits the face 0.2 m above the toe and dips 0.3 m below the toe
+    /// ground further on cuts a second, thin mass there; only the main mass counts, so
+    /// lowering the toe ground out of the circle's reach must not change F.
+    #[test]
+    fn second_mass_beyond_toe_is_ignored() {
+        let (r, xc) = (25.0f64, 37.0);
+        let circle = Circle {
+            xc,
+            yc: 0.2 + (r * r - (xc - 32.0f64).powi(2)).sqrt(),
+            r,
+        };
+        assert!(circle.yc - r < -0.3);
+        let mut s = griffiths_lane();
+        s.firm_base_y = -10.0;
+        s.surface = vec![[0.0, 10.0], [12.0, 10.0], [32.0, 0.0], [60.0, 0.0]];
+        let mut lowered = s.clone();
+        lowered.surface = vec![
+            [0.0, 10.0],
+            [12.0, 10.0],
+            [32.0, 0.0],
+            [32.9, 0.0],
+            [33.0, -1.0],
+            [60.0, -1.0],
+        ];
+        let f = factor_of_safety(&s, &circle, 50).expect("main mass");
+        let f_lowered = factor_of_safety(&lowered, &circle, 50).expect("main mass");
+        println!("two masses: F = {f:.6}, without the second mass: F = {f_lowered:.6}");
+        assert!((f - f_lowered).abs() < 1e-12, "{f} vs {f_lowered}");
+    }
+
+    /// Cohesionless soil: the critical surface is the shallow infinite-slope limit,
+    /// F = tan(phi) / tan(beta) (here 2:1, tan(beta) = 0.5).
+    #[test]
+    fn cohesionless_slope_tends_to_infinite_slope() {
+        let s = SlopeSection::homogeneous(
+            vec![[0.0, 10.0], [20.0, 10.0], [40.0, 0.0], [60.0, 0.0]],
+            -5.0,
+            0.0,
+            35.0,
+            20.0 * KN,
+        );
+        let r = critical_circle(&s, &default_search(&s)).expect("critical circle");
+        report("cohesionless 2:1 slope", &r);
+        let expected = 35f64.to_radians().tan() / 0.5;
+        assert!(
+            (r.fos / expected - 1.0).abs() < 2e-3,
+            "{} vs {expected}",
+            r.fos
+        );
+    }
+
+    /// One slice: Bishop's equation F m_alpha(F) W sin(a) = N has the closed form
+    /// F = (N / D - sin(a) tan(phi)) / cos(a) with D = W sin(a).
+    #[test]
+    fn iteration_matches_single_slice_closed_form() {
+        let (a, tan_phi) = (0.6f64, 0.4f64);
+        let (numerator, driving) = (3.0, 1.2);
+        let slice = BaseSlice {
+            numerator,
+            sin_a: a.sin(),
+            cos_a: a.cos(),
+            tan_phi,
+        };
+        let expected = (numerator / driving - a.sin() * tan_phi) / a.cos();
+        let fos = bishop_iteration(&[slice], driving).expect("converges");
+        assert!((fos - expected).abs() < 1e-5, "{fos} vs {expected}");
+    }
+
+    /// A base rising at 70 degrees with tan(phi) / F > 0.15 has m_alpha < 0.2: rejected.
+    /// (Here the clamped iteration settles at F = 0.5 / 0.2 = 2.5, where m_alpha = 0.13.)
+    #[test]
+    fn m_alpha_guard_rejects() {
+        let a = (-70f64).to_radians();
+        let steep = BaseSlice {
+            numerator: 0.5,
+            sin_a: a.sin(),
+            cos_a: a.cos(),
+            tan_phi: 30f64.to_radians().tan(),
+        };
+        assert_eq!(bishop_iteration(&[steep], 1.0), None);
+        // The same base without friction is accepted.
+        let frictionless = BaseSlice {
+            tan_phi: 0.0,
+            ..steep
+        };
+        assert!(bishop_iteration(&[frictionless], 1.0).is_some());
+        // On a section: weak purely cohesive soil (F well below 1) with a frictional zone
+        // at x > 50 where a deep circle exits the toe ground rising at up to 70 degrees.
+        let (xc, yc) = (10.0, 20.0);
+        let circle = Circle {
+            xc,
+            yc,
+            r: yc / 70f64.to_radians().cos(),
+        };
+        let toe_zone = |friction_angle_deg: f64| SlopeSection {
+            surface: vec![[-100.0, 20.0], [0.0, 20.0], [20.0, 0.0], [200.0, 0.0]],
+            layers: vec![
+                SoilLayer {
+                    name: "weak clay".into(),
+                    bottom: vec![[49.0, -300.0], [50.0, 0.0]],
+                    cohesion: 5.0 * KPA,
+                    friction_angle_deg: 0.0,
+                    unit_weight: 20.0 * KN,
+                },
+                SoilLayer {
+                    name: "toe zone".into(),
+                    bottom: Vec::new(),
+                    cohesion: 5.0 * KPA,
+                    friction_angle_deg,
+                    unit_weight: 20.0 * KN,
+                },
+            ],
+            firm_base_y: -200.0,
+            phreatic_line: None,
+            unit_weight_water: UNIT_WEIGHT_WATER,
+        };
+        let f_undrained = factor_of_safety(&toe_zone(0.0), &circle, 50).expect("phi = 0");
+        assert!(f_undrained < 0.5, "{f_undrained}");
+        assert_eq!(factor_of_safety(&toe_zone(30.0), &circle, 50), None);
+    }
+
+    #[test]
+    fn invalid_circles_are_rejected() {
+        let s = griffiths_lane();
+        let mut deep = s.clone();
+        deep.firm_base_y = -10.0;
+        // Above the ground.
+        let high = Circle {
+            xc: 20.0,
+            yc: 30.0,
+            r: 5.0,
+        };
+        assert_eq!(factor_of_safety(&s, &high, 50), None);
+        // Dips 2.6 m below the firm base at y = 0, fine with the base at y = -10.
+        assert_eq!(factor_of_safety(&s, &hand_circle(), 50), None);
+        assert!(factor_of_safety(&deep, &hand_circle(), 50).is_some());
+        // Mirrored slope (facing -x) with the mirrored circle: the mass would move upslope.
+        let mut mirrored = deep.clone();
+        mirrored.surface = deep
+            .surface
+            .iter()
+            .rev()
+            .map(|p| [44.0 - p[0], p[1]])
+            .collect();
+        let c = hand_circle();
+        let mirrored_circle = Circle {
+            xc: 44.0 - c.xc,
+            ..c
+        };
+        assert_eq!(factor_of_safety(&mirrored, &mirrored_circle, 50), None);
+        // Entry beyond the left end of the section.
+        let wide = Circle {
+            xc: 20.0,
+            yc: 20.0,
+            r: 544f64.sqrt(),
+        };
+        assert_eq!(factor_of_safety(&deep, &wide, 50), None);
+    }
+
+    #[test]
+    fn phreatic_line_lowers_fos() {
+        let dry = griffiths_lane();
+        let critical = critical_circle(&dry, &default_search(&dry)).expect("dry");
+        let mut wet = dry.clone();
+        wet.phreatic_line = Some(vec![[0.0, 8.0], [12.0, 8.0], [32.0, 0.0], [44.0, 0.0]]);
+        let f_dry = factor_of_safety(&dry, &critical.circle, 50).expect("dry circle");
+        let f_wet = factor_of_safety(&wet, &critical.circle, 50).expect("wet circle");
+        let wet_critical = critical_circle(&wet, &default_search(&wet)).expect("wet");
+        report("griffiths_lane with phreatic line", &wet_critical);
+        println!("same circle: dry F = {f_dry:.4}, wet F = {f_wet:.4}");
+        assert!(f_wet < 0.95 * f_dry, "{f_wet} vs {f_dry}");
+        assert!(wet_critical.fos <= f_wet + 1e-9);
+        // A phreatic line below the whole slip mass changes nothing.
+        let mut low = dry.clone();
+        low.phreatic_line = Some(vec![[0.0, -1.0], [44.0, -1.0]]);
+        assert_eq!(factor_of_safety(&low, &critical.circle, 50), Some(f_dry));
+    }
+
+    /// Runs the search from the default grid and from `other`; F must agree within 0.2 %
+    /// and the entry and exit points within 0.1 H.
+    fn check_grid_independence(s: &SlopeSection, other: CentreGrid, height: f64) {
+        let a = critical_circle(s, &default_search(s)).expect("default grid");
+        let opts = SearchOptions {
+            grid: other,
+            ..default_search(s)
+        };
+        let b = critical_circle(s, &opts).expect("other grid");
+        report("  default grid", &a);
+        report("  other grid", &b);
+        assert!((a.fos / b.fos - 1.0).abs() < 2e-3, "{} vs {}", a.fos, b.fos);
+        for (p, q) in [(a.entry, b.entry), (a.exit, b.exit)] {
+            let d = (p[0] - q[0]).hypot(p[1] - q[1]);
+            assert!(d < 0.1 * height, "{p:?} vs {q:?}");
+        }
+    }
+
+    #[test]
+    fn search_is_grid_independent_griffiths_lane() {
+        let grid = CentreGrid {
+            x: [20.0, 42.0],
+            y: [12.0, 32.0],
+            n: 7,
+        };
+        check_grid_independence(&griffiths_lane(), grid, 10.0);
+    }
+
+    #[test]
+    fn search_is_grid_independent_acads() {
+        let grid = CentreGrid {
+            x: [28.0, 56.0],
+            y: [38.0, 75.0],
+            n: 8,
+        };
+        check_grid_independence(&acads(), grid, 10.0);
+    }
+
+    #[test]
+    fn griffiths_lane_reference() {
+        let s = griffiths_lane();
+        let r = critical_circle(&s, &default_search(&s)).expect("critical circle");
+        report("griffiths_lane_1999_ex1", &r);
+        assert!((r.fos / 1.38 - 1.0).abs() < 0.03, "F = {}", r.fos);
+    }
+
+    #[test]
+    fn acads_reference() {
+        let s = acads();
+        let r = critical_circle(&s, &default_search(&s)).expect("critical circle");
+        report("acads_ex1a", &r);
+        assert!((r.fos / 1.00 - 1.0).abs() < 0.03, "F = {}", r.fos);
+    }
+}

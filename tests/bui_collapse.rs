@@ -1,0 +1,46 @@
+//! Bui et al. (2008) aluminium-bar collapse at a coarse spacing (5 mm): the runout of the
+//! deposit lies within 15% of the experiment's 0.44 m.
+
+mod common;
+
+use geosph::output::probes::front;
+use geosph::run::{run, RunOptions};
+
+#[test]
+fn coarse_collapse_runs_out_near_the_experiment() {
+    let scene = common::shipped(
+        "bui2008_collapse",
+        &[
+            "numerics.spacing=0.005",
+            "time.end=0.7",
+            "time.output_interval=0.7",
+        ],
+    );
+    let dir = common::temp_dir("bui");
+    let outcome = run(
+        scene,
+        &RunOptions {
+            out_dir: dir.clone(),
+            quiet: true,
+            frames: false,
+        },
+    )
+    .unwrap();
+    assert!(outcome.breakdown.is_none());
+    let sim = &outcome.simulation;
+    let runout = front(&sim.soil.position, &nalgebra::Vector2::new(1.0, 0.0), 0.005);
+    let experiment = 0.44;
+    assert!(
+        (runout - experiment).abs() <= 0.15 * experiment,
+        "runout {runout:.3} m vs {experiment} m"
+    );
+    // the deposit is at rest and the wall side keeps most of its height (c = 0, φ ≈ 20°)
+    let vmax = sim
+        .soil
+        .velocity
+        .iter()
+        .map(|v| v.norm())
+        .fold(0.0, f64::max);
+    assert!(vmax < 0.05, "still moving at {vmax} m/s");
+    assert!(dir.join("summary.json").exists());
+}
