@@ -15,6 +15,9 @@ use crate::soil::{MaterialModel, SoilNeighbours, SoilNumerics, SoilStage};
 use nalgebra::Vector2;
 use std::time::Instant;
 
+/// Extra search radius of the Verlet neighbour lists, in smoothing lengths.
+const NEIGHBOUR_SKIN: f64 = 0.1;
+
 /// Wall-clock seconds spent in each stage.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct StageTimers {
@@ -77,6 +80,8 @@ pub struct Simulation {
     soil_soil: NeighbourList,
     soil_wall: NeighbourList,
     wall_soil: NeighbourList,
+    /// Soil positions at the last neighbour search.
+    positions_at_search: Vec<Vector2<f64>>,
     max_acceleration: f64,
     domain: (Vector2<f64>, Vector2<f64>),
     pub ramp: Option<RampReport>,
@@ -98,17 +103,17 @@ impl Simulation {
             .map(MaterialModel::from_spec)
             .collect();
         let soil_stage = (!soil.is_empty()).then(|| {
-            let numerics = SoilNumerics {
+            let numerics = SoilNumerics::new(
                 kernel,
-                spacing: dx,
-                viscosity_alpha: n.artificial_viscosity.alpha,
-                viscosity_beta: n.artificial_viscosity.beta,
-                stress_epsilon: n.artificial_stress.epsilon,
-                stress_exponent: n
-                    .artificial_stress
-                    .n
-                    .unwrap_or_else(|| kernel.w(0.0) / kernel.w(dx)),
-            };
+                dx,
+                (n.artificial_viscosity.alpha, n.artificial_viscosity.beta),
+                (
+                    n.artificial_stress.epsilon,
+                    n.artificial_stress
+                        .n
+                        .unwrap_or_else(|| kernel.w(0.0) / kernel.w(dx)),
+                ),
+            );
             SoilStage::new(materials, numerics, soil.len())
         });
         let g = &scene.case.physics.gravity;
@@ -130,6 +135,7 @@ impl Simulation {
             soil_soil: NeighbourList::default(),
             soil_wall: NeighbourList::default(),
             wall_soil: NeighbourList::default(),
+            positions_at_search: Vec::new(),
             max_acceleration: 0.0,
             domain,
             ramp: None,
@@ -164,8 +170,22 @@ impl Simulation {
     }
 
     /// Rebuilds the neighbour lists of every relation present.
+    /// Verlet lists: neighbours are found within the support plus a skin, and found again only
+    /// once some particle has moved half the skin since the last search, so that no pair closer
+    /// than the support can be missing in between. Pairs in the skin have W = ∇W = 0.
     fn find_neighbours(&mut self) {
-        let radius = self.kernel.support();
+        let half_skin = 0.5 * NEIGHBOUR_SKIN * self.kernel.h;
+        let moved = self
+            .soil
+            .position
+            .iter()
+            .zip(&self.positions_at_search)
+            .any(|(x, x0)| (x - x0).norm_squared() > half_skin * half_skin);
+        if !moved && self.positions_at_search.len() == self.soil.len() {
+            return;
+        }
+        self.positions_at_search.clone_from(&self.soil.position);
+        let radius = self.kernel.support() + NEIGHBOUR_SKIN * self.kernel.h;
         let soil_grid = CellGrid::new(&self.soil.position, radius);
         self.soil_soil = NeighbourList::build(
             &self.soil.position,

@@ -23,7 +23,7 @@ use nalgebra::{Matrix3, SMatrix, SVector};
 use rayon::prelude::*;
 
 /// Numerical parameters of the soil stage.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct SoilNumerics<const D: usize> {
     pub kernel: Kernel<D>,
     pub spacing: f64,
@@ -31,13 +31,59 @@ pub struct SoilNumerics<const D: usize> {
     pub viscosity_beta: f64,
     pub stress_epsilon: f64,
     pub stress_exponent: f64,
+    /// f^n tabulated on q = r/h ∈ [0, 2] (a power per pair would dominate the momentum sweep).
+    stress_weight_table: Vec<f64>,
 }
 
+/// Table resolution of f^n: the linear interpolation error is below 1e-7 of f^n's range.
+const STRESS_WEIGHT_SAMPLES: usize = 4096;
+
 impl<const D: usize> SoilNumerics<D> {
-    /// f_ij^n = (W(r)/W(dx))^n, the weight of the artificial stress.
+    pub fn new(
+        kernel: Kernel<D>,
+        spacing: f64,
+        (viscosity_alpha, viscosity_beta): (f64, f64),
+        (stress_epsilon, stress_exponent): (f64, f64),
+    ) -> Self {
+        let w_dx = kernel.w(spacing);
+        let stress_weight_table = (0..=STRESS_WEIGHT_SAMPLES)
+            .map(|k| {
+                let r = 2.0 * kernel.h * k as f64 / STRESS_WEIGHT_SAMPLES as f64;
+                (kernel.w(r) / w_dx).powf(stress_exponent)
+            })
+            .collect();
+        SoilNumerics {
+            kernel,
+            spacing,
+            viscosity_alpha,
+            viscosity_beta,
+            stress_epsilon,
+            stress_exponent,
+            stress_weight_table,
+        }
+    }
+
+    /// f_ij^n = (W(r)/W(dx))^n, interpolated from the table.
     #[inline]
-    fn artificial_stress_weight(&self, w: f64) -> f64 {
-        (w / self.kernel.w(self.spacing)).powf(self.stress_exponent)
+    fn stress_weight(&self, r: f64) -> f64 {
+        let x = r / (2.0 * self.kernel.h) * STRESS_WEIGHT_SAMPLES as f64;
+        if x >= STRESS_WEIGHT_SAMPLES as f64 {
+            return 0.0;
+        }
+        let k = x as usize;
+        let t = x - k as f64;
+        let table = &self.stress_weight_table;
+        table[k] * (1.0 - t) + table[k + 1] * t
+    }
+
+    /// (R_i + R_j) f_ij^n with f_ij = W(r)/W(dx): the artificial stress of a pair. Most pairs in
+    /// soil under compression have R_i = R_j = 0, and the power is skipped for them.
+    #[inline]
+    fn pair_artificial_stress(&self, r_sum: SMatrix<f64, D, D>, r: f64) -> SMatrix<f64, D, D> {
+        if r_sum.iter().all(|v| *v == 0.0) {
+            return r_sum;
+        }
+        r_sum * self.stress_weight(r)
     }
 }
 
@@ -57,6 +103,10 @@ pub struct SoilStage<const D: usize> {
     /// P-wave speed of each material (the sound speed of the artificial viscosity).
     sound_speed: Vec<f64>,
     artificial_stress: Vec<SMatrix<f64, D, D>>,
+    /// σ_i/ρ_i² (in-plane) of each soil particle, refreshed before the momentum sweep.
+    specific_stress: Vec<SMatrix<f64, D, D>>,
+    /// m_i/ρ_i of each soil particle, refreshed before the velocity-gradient sweep.
+    volume: Vec<f64>,
     /// ρ²R of each wall particle.
     wall_artificial_stress: Vec<SMatrix<f64, D, D>>,
 }
@@ -77,6 +127,8 @@ impl<const D: usize> SoilStage<D> {
             density_rate: vec![0.0; n_soil],
             acceleration: vec![SVector::zeros(); n_soil],
             artificial_stress: vec![SMatrix::zeros(); n_soil],
+            specific_stress: vec![SMatrix::zeros(); n_soil],
+            volume: vec![0.0; n_soil],
             wall_artificial_stress: Vec::new(),
         }
     }
@@ -93,7 +145,12 @@ impl<const D: usize> SoilStage<D> {
         walls: &WallSet<D>,
         nb: &SoilNeighbours,
     ) {
-        let num = self.numerics;
+        let num = &self.numerics;
+        self.volume
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, v)| *v = soil.mass[i] / soil.density[i]);
+        let volume_of = &self.volume;
         self.velocity_gradient
             .par_iter_mut()
             .zip(self.density_rate.par_iter_mut())
@@ -108,7 +165,7 @@ impl<const D: usize> SoilStage<D> {
                     let grad = num.kernel.grad(&x_ij, x_ij.norm());
                     let v_ij = vi - soil.velocity[j];
                     drho += soil.mass[j] * v_ij.dot(&grad);
-                    l -= v_ij * grad.transpose() * (soil.mass[j] / soil.density[j]);
+                    l -= v_ij * grad.transpose() * volume_of[j];
                 }
                 let volume = num.spacing.powi(D as i32);
                 for &b in nb.walls.of(i) {
@@ -151,13 +208,15 @@ impl<const D: usize> SoilStage<D> {
         g: &SVector<f64, D>,
         damping: f64,
     ) {
-        let num = self.numerics;
+        let num = &self.numerics;
         let eps = num.stress_epsilon;
         self.artificial_stress
             .par_iter_mut()
+            .zip(self.specific_stress.par_iter_mut())
             .enumerate()
-            .for_each(|(i, r)| {
+            .for_each(|(i, (r, specific))| {
                 *r = artificial_stress(&soil.stress[i], soil.density[i], eps);
+                *specific = in_plane::<D>(&soil.stress[i]) / (soil.density[i] * soil.density[i]);
             });
         // a wall particle takes the density of the soil particle it faces: R scales as 1/ρ²,
         // so store ρ²R here and divide per pair
@@ -178,13 +237,14 @@ impl<const D: usize> SoilStage<D> {
             (-alpha * c * phi + beta * phi * phi) / rho
         };
         let art_r = &self.artificial_stress;
+        let specific = &self.specific_stress;
         let wall_r = &self.wall_artificial_stress;
         self.acceleration
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, acc)| {
                 let (xi, vi, rho_i) = (&soil.position[i], &soil.velocity[i], soil.density[i]);
-                let sigma_i = in_plane::<D>(&soil.stress[i]) / (rho_i * rho_i);
+                let sigma_i = specific[i];
                 let c_i = sound[soil.material[i] as usize];
                 let mut a = SVector::<f64, D>::zeros();
                 for &j in nb.soil.of(i) {
@@ -200,10 +260,9 @@ impl<const D: usize> SoilStage<D> {
                         c_bar,
                         0.5 * (rho_i + rho_j),
                     );
-                    let f_n = num.artificial_stress_weight(num.kernel.w(r));
                     let t = sigma_i
-                        + in_plane::<D>(&soil.stress[j]) / (rho_j * rho_j)
-                        + (art_r[i] + art_r[j]) * f_n
+                        + specific[j]
+                        + num.pair_artificial_stress(art_r[i] + art_r[j], r)
                         - SMatrix::<f64, D, D>::identity() * pi_ij;
                     a += t * grad * soil.mass[j];
                 }
@@ -215,10 +274,9 @@ impl<const D: usize> SoilStage<D> {
                     let grad = num.kernel.grad(&x_ib, r);
                     let v_ib = boundary::relative_velocity(walls, b, xi, vi, num.spacing);
                     let pi_ib = viscosity(&v_ib, &x_ib, c_i, rho_i);
-                    let f_n = num.artificial_stress_weight(num.kernel.w(r));
                     let t = sigma_i
                         + in_plane::<D>(&walls.stress[b]) / (rho_i * rho_i)
-                        + (art_r[i] + wall_r[b] / (rho_i * rho_i)) * f_n
+                        + num.pair_artificial_stress(art_r[i] + wall_r[b] / (rho_i * rho_i), r)
                         - SMatrix::<f64, D, D>::identity() * pi_ib;
                     a += t * grad * mass_b;
                 }
@@ -277,6 +335,20 @@ fn artificial_stress<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kernel::KernelKind;
+
+    #[test]
+    fn tabulated_stress_weight_matches_the_power() {
+        let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 0.012);
+        let n = kernel.w(0.0) / kernel.w(0.01);
+        let num = SoilNumerics::new(kernel, 0.01, (0.1, 0.1), (0.5, n));
+        for k in 0..1000 {
+            let r = 0.024 * k as f64 / 1000.0;
+            let exact = (kernel.w(r) / kernel.w(0.01)).powf(n);
+            assert!((num.stress_weight(r) - exact).abs() < 1e-6 * n.exp(), "r = {r}");
+        }
+        assert_eq!(num.stress_weight(0.025), 0.0);
+    }
 
     #[test]
     fn artificial_stress_acts_on_tensile_principal_stresses_only() {

@@ -1,0 +1,106 @@
+//! Bad case files are refused before anything runs: a message naming the file, the key and the
+//! reason; exit code 2; nothing written.
+
+mod common;
+
+use std::process::Command;
+
+const GOOD: &str = r#"
+[time]
+end = 0.1
+output_interval = 0.05
+[numerics]
+spacing = 0.05
+[[material]]
+name = "sand"
+model = "drucker_prager"
+density = 2000.0
+youngs_modulus = 1e6
+poisson_ratio = 0.3
+cohesion = 0.0
+friction_angle = 30.0
+[[soil]]
+material = "sand"
+shape = "rectangle"
+min = [0.0, 0.0]
+max = [0.5, 0.5]
+[[wall]]
+shape = "box"
+min = [-0.2, -0.2]
+max = [1.0, 0.0]
+normal = [0.0, 1.0]
+"#;
+
+/// (name, edit of the good case, text the message must contain)
+fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
+    let replace = |from: &str, to: &str| {
+        assert!(GOOD.contains(from), "{from}");
+        GOOD.replacen(from, to, 1)
+    };
+    vec![
+        ("unknown_key", replace("end = 0.1", "end = 0.1\nfinish = 3"), "finish"),
+        ("missing_key", replace("spacing = 0.05\n", ""), "spacing"),
+        ("wrong_type", replace("end = 0.1", "end = \"soon\""), "end"),
+        ("syntax", replace("[time]", "[time"), "TOML"),
+        ("negative_spacing", replace("spacing = 0.05", "spacing = -0.05"), "numerics.spacing"),
+        ("zero_end", replace("end = 0.1", "end = 0.0"), "time.end"),
+        ("output_after_end", replace("output_interval = 0.05", "output_interval = 5.0"), "time.output_interval"),
+        ("cfl_too_large", replace("end = 0.1", "end = 0.1\ncfl = 0.9"), "time.cfl"),
+        ("poisson_half", replace("poisson_ratio = 0.3", "poisson_ratio = 0.5"), "material.0.poisson_ratio"),
+        ("negative_modulus", replace("youngs_modulus = 1e6", "youngs_modulus = -1e6"), "material.0.youngs_modulus"),
+        ("friction_90", replace("friction_angle = 30.0", "friction_angle = 95.0"), "material.0.friction_angle"),
+        ("dilatancy_above_friction", replace("friction_angle = 30.0", "friction_angle = 30.0\ndilatancy_angle = 40.0"), "dilatancy_angle"),
+        ("unknown_material", replace("material = \"sand\"", "material = \"clay\""), "soil.0.material"),
+        ("empty_rectangle", replace("max = [0.5, 0.5]", "max = [0.0, 0.5]"), "soil.0.max"),
+        ("tiny_shape", replace("max = [0.5, 0.5]", "max = [0.01, 0.01]"), "soil.0.shape"),
+        ("unknown_kernel", replace("spacing = 0.05", "spacing = 0.05\nkernel = \"gaussian\""), "gaussian"),
+        ("wall_normal", replace("normal = [0.0, 1.0]", "normal = [0.5, 0.5]"), "wall.0.normal"),
+        // the elastic K0 = ν/(1 − ν) of ν = 0.3 lies outside the φ = 30° cone at c = 0
+        ("elastic_k0_outside_yield", replace("[[material]]", "[initial_stress]\nkind = \"geostatic\"\nk0 = 0.4286\n[[material]]"), "initial_stress.k0"),
+        ("no_strength", replace("friction_angle = 30.0", "friction_angle = 0.0"), "no strength"),
+        ("unknown_shape", replace("shape = \"rectangle\"", "shape = \"circle\""), "circle"),
+    ]
+}
+
+#[test]
+fn bad_case_files_are_refused_with_exit_code_2_and_nothing_written() {
+    let dir = common::temp_dir("bad-input");
+    let exe = env!("CARGO_BIN_EXE_geosph");
+    // the good case itself runs (so each failure below comes from its one edit)
+    let good = common::write_case(&dir, "good", GOOD);
+    let status = Command::new(exe)
+        .args(["check"])
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    let cases = bad_cases();
+    assert!(cases.len() >= 10);
+    for (name, text, expected) in cases {
+        let path = common::write_case(&dir, name, &text);
+        let out_dir = dir.join(format!("out_{name}"));
+        for command in ["run", "check"] {
+            let mut cmd = Command::new(exe);
+            cmd.arg(command).arg(&path);
+            if command == "run" {
+                cmd.arg("--out").arg(&out_dir).arg("--quiet");
+            }
+            let output = cmd.output().unwrap();
+            let stderr = String::from_utf8_lossy(&output.stderr);
+            assert_eq!(output.status.code(), Some(2), "{name} ({command}): {stderr}");
+            assert!(stderr.contains(&format!("{name}.toml")), "{name}: file not named: {stderr}");
+            assert!(stderr.contains(expected), "{name}: `{expected}` not in: {stderr}");
+            assert!(!out_dir.exists(), "{name}: output was written");
+        }
+    }
+}
+
+#[test]
+fn a_missing_file_is_bad_input() {
+    let output = Command::new(env!("CARGO_BIN_EXE_geosph"))
+        .args(["check", "/nonexistent/case.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("cannot read"));
+}
