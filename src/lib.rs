@@ -7,6 +7,7 @@
 //!
 //! Sign convention: stress tension positive (Bui et al. 2008); SI units throughout.
 
+pub mod bench;
 pub mod boundary;
 pub mod integrate;
 pub mod kernel;
@@ -18,3 +19,4 @@ pub mod run;
 pub mod scene;
 pub mod soil;
 pub mod stability;
+pub mod validation;

@@ -35,6 +35,19 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run the validation cases; write validation/REPORT.md and figures.
+    Validate {
+        /// Validation names (bui2008_collapse, thesis_slopes) or `all`.
+        names: Vec<String>,
+        /// Shorter, coarser versions (a few minutes).
+        #[arg(long)]
+        quick: bool,
+    },
+    /// Run the benchmarks; write validation/BENCH.md.
+    Bench {
+        /// Benchmark names (soil) or `all`.
+        names: Vec<String>,
+    },
     /// Validate a case file and build its particles; print counts; no run.
     Check {
         case: PathBuf,
@@ -61,6 +74,13 @@ fn default_out(case: &Path) -> PathBuf {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "case".into());
     PathBuf::from("out").join(stem)
+}
+
+/// Validation and benchmarks run from the project root (where `cases/` and `validation/` are).
+fn project_paths() -> geosph::validation::Paths {
+    geosph::validation::Paths {
+        root: std::env::current_dir().unwrap_or_else(|_| PathBuf::from(".")),
+    }
 }
 
 fn main() -> ExitCode {
@@ -116,6 +136,31 @@ fn main() -> ExitCode {
                 }
             }
         }
+        Command::Validate { names, quick } => {
+            let paths = project_paths();
+            let result = geosph::validation::run(&names, quick, &paths)
+                .and_then(|sections| geosph::validation::write_report(&sections, quick, &paths));
+            match result {
+                Ok(path) => {
+                    eprintln!("report written to {}", path.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Bench { names } => match geosph::bench::run_benchmarks(&names, &project_paths()) {
+            Ok(path) => {
+                eprintln!("benchmarks written to {}", path.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Command::Check { case, set } => {
             let sim = Scene::load(&case, &set).and_then(geosph::integrate::Simulation::new);
             match sim {

@@ -169,11 +169,22 @@ impl Frames {
 /// Builds the simulation (refusing bad input before anything is written), settles it under
 /// gravity if asked, and runs it to the end time.
 pub fn run(scene: Scene, opts: &RunOptions) -> Result<RunOutcome, RunError> {
+    run_with(scene, opts, |_| {})
+}
+
+/// As `run`, calling `on_output` with the state at every output time (t = 0 included), whether
+/// or not VTU frames are written.
+pub fn run_with(
+    scene: Scene,
+    opts: &RunOptions,
+    mut on_output: impl FnMut(&Simulation),
+) -> Result<RunOutcome, RunError> {
     let started = Instant::now();
     let mut sim = Simulation::new(scene).map_err(RunError::Case)?;
     let dir = &opts.out_dir;
-    std::fs::create_dir_all(dir.join("frames"))
-        .map_err(|e| RunError::Io(format!("cannot create {}: {e}", dir.display())))?;
+    let folder = if opts.frames { dir.join("frames") } else { dir.clone() };
+    std::fs::create_dir_all(&folder)
+        .map_err(|e| RunError::Io(format!("cannot create {}: {e}", folder.display())))?;
     let name = sim.scene.name.clone();
     let mut progress = Progress::new(&name, opts.quiet);
     progress.println(&format!(
@@ -203,16 +214,19 @@ pub fn run(scene: Scene, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let mut probes = ProbeWriters::create(&dir.join("probes"), &case.probe);
     let dx = sim.spacing();
     if breakdown.is_none() {
-        let mut next_frame = if opts.frames { 0.0 } else { f64::INFINITY };
+        let mut next_frame = 0.0;
         let mut next_probe = 0.0;
         let max_steps = case.time.max_steps.unwrap_or(u64::MAX);
         loop {
             let t_out = Instant::now();
             if sim.time >= next_frame - 1e-12 * end {
-                if let Err(e) = frames.write(&sim) {
-                    io_error = Some(e);
-                    break;
+                if opts.frames {
+                    if let Err(e) = frames.write(&sim) {
+                        io_error = Some(e);
+                        break;
+                    }
                 }
+                on_output(&sim);
                 next_frame += case.time.output_interval;
             }
             if sim.time >= next_probe - 1e-12 * end {

@@ -1,0 +1,157 @@
+//! `geosph bench`: throughput of the soil stage on thesis slope 3 (particle-steps per second with
+//! 1 and 2 threads, the share of wall time per stage) and its cost against particle count.
+//! Writes `validation/BENCH.md`. Numbers come from the machine it runs on.
+
+use crate::run::{run, RunOptions, Summary};
+use crate::scene::Scene;
+use crate::validation::{commit, Paths};
+use std::path::PathBuf;
+
+/// One timed run.
+pub struct Timing {
+    pub threads: usize,
+    pub particles: usize,
+    pub summary: Summary,
+}
+
+impl Timing {
+    /// Soil particle-steps per second of wall time (the run's whole wall time).
+    pub fn particle_steps_per_second(&self) -> f64 {
+        self.particles as f64 * self.summary.steps as f64 / self.summary.wall_time_s
+    }
+}
+
+/// Runs `case` for `steps` steps on a pool of `threads` threads.
+pub fn time_case(
+    paths: &Paths,
+    case: &str,
+    overrides: &[String],
+    steps: u64,
+    threads: usize,
+) -> Result<Timing, String> {
+    let mut o = overrides.to_vec();
+    o.push(format!("time.max_steps={steps}"));
+    let scene = Scene::load(&paths.case(case), &o).map_err(|e| e.to_string())?;
+    let out_dir = paths.scratch(&format!("bench_{case}_{threads}"));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let outcome = pool
+        .install(|| {
+            run(
+                scene,
+                &RunOptions {
+                    out_dir,
+                    quiet: true,
+                    frames: true,
+                },
+            )
+        })
+        .map_err(|e| e.to_string())?;
+    Ok(Timing {
+        threads,
+        particles: outcome.summary.particles.soil,
+        summary: outcome.summary,
+    })
+}
+
+/// Least-squares slope of log(cost) against log(particles).
+pub fn fitted_exponent(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|(x, y)| (x.ln(), y.ln())).unzip();
+    let mx = lx.iter().sum::<f64>() / n;
+    let my = ly.iter().sum::<f64>() / n;
+    let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = lx.iter().map(|x| (x - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+pub fn soil_bench(paths: &Paths) -> Result<String, String> {
+    let case = "thesis_slope3_foundation";
+    let steps = 2000;
+    // frames every 0.1 s of simulated time: about 5 frames in 2000 steps
+    let o = vec!["time.output_interval=0.1".to_string()];
+    let mut md = format!(
+        "## Soil stage: {case} (stress-free start, {steps} steps)\n\n\
+         | threads | soil particles | steps | wall (s) | soil particle-steps/s | neighbours | strain rate + stress | momentum | integrate | output |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    let mut rates = Vec::new();
+    for threads in [1, 2] {
+        let t = time_case(paths, case, &o, steps, threads)?;
+        let s = &t.summary;
+        let d = &s.soil_stage_detail_s;
+        let share = |x: f64| format!("{:.1}%", 100.0 * x / s.wall_time_s);
+        md.push_str(&format!(
+            "| {threads} | {} | {} | {:.2} | {:.3e} | {} | {} | {} | {} | {} |\n",
+            t.particles,
+            s.steps,
+            s.wall_time_s,
+            t.particle_steps_per_second(),
+            share(d.neighbours),
+            share(d.soil_strain_stress),
+            share(d.soil_momentum),
+            share(d.integrate),
+            share(d.output),
+        ));
+        rates.push(t.particle_steps_per_second());
+    }
+    md.push_str(&format!(
+        "\nSpeed-up 1 → 2 threads: {:.2}×. Target (issue 2): 2.5e6 soil particle-steps/s on 2 threads (stretch 3e6).\n\n",
+        rates[1] / rates[0]
+    ));
+    md.push_str(
+        "### Cost against particle count (2 threads, 300 steps)\n\n| spacing (m) | soil particles | wall (s) | s per step | particle-steps/s |\n|---|---|---|---|---|\n",
+    );
+    let mut points = Vec::new();
+    for dx in [0.5, 0.25, 0.125] {
+        let o = vec![
+            format!("numerics.spacing={dx}"),
+            "time.output_interval=60".to_string(),
+        ];
+        let t = time_case(paths, case, &o, 300, 2)?;
+        let per_step = t.summary.wall_time_s / t.summary.steps as f64;
+        md.push_str(&format!(
+            "| {dx} | {} | {:.2} | {:.3e} | {:.3e} |\n",
+            t.particles,
+            t.summary.wall_time_s,
+            per_step,
+            t.particle_steps_per_second()
+        ));
+        points.push((t.particles as f64, per_step));
+    }
+    md.push_str(&format!(
+        "\nFitted exponent of cost per step against particle count: {:.3} (1 is O(N)).\n",
+        fitted_exponent(&points)
+    ));
+    Ok(md)
+}
+
+/// Runs the named benchmarks and writes `validation/BENCH.md`.
+pub fn run_benchmarks(names: &[String], paths: &Paths) -> Result<PathBuf, String> {
+    let all = names.is_empty() || names.iter().any(|n| n == "all");
+    let mut md = format!(
+        "# geosph benchmarks\n\nGenerated by `geosph bench` at commit `{}` on a machine with {} \
+         hardware threads. Do not edit by hand: rerun the command.\n\n",
+        commit(&paths.root),
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    if all || names.iter().any(|n| n == "soil") {
+        md.push_str(&soil_bench(paths)?);
+    }
+    let path = paths.root.join("validation").join("BENCH.md");
+    std::fs::write(&path, md).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exponent_of_a_power_law() {
+        let pts: Vec<(f64, f64)> = [1e3, 4e3, 1.6e4].iter().map(|&n| (n, 2e-9 * n.powf(1.1))).collect();
+        assert!((fitted_exponent(&pts) - 1.1).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,146 @@
+//! Bui et al. (2008) aluminium-bar collapse: runout, final free surface and failure line
+//! against the experiment (validation/data/bui2008_collapse_*.csv).
+
+use super::figures::{self, Snapshot};
+use super::{read_xy_csv, Check, Paths, Section};
+use crate::output::plot::Polyline;
+use crate::output::probes::front;
+use crate::run::{run_with, RunOptions};
+use crate::scene::Scene;
+use nalgebra::Vector2;
+
+/// The experiment's runout (m), read off the final surface data (last point, within ±2 mm).
+pub const EXPERIMENT_RUNOUT: f64 = 0.44;
+
+/// Height of the deposit surface at `x`: the top of the highest particle within half a
+/// spacing of x (its centre plus dx/2), 0 where there is none.
+pub fn surface_height(x: &[f64], y: &[f64], at: f64, dx: f64) -> f64 {
+    x.iter()
+        .zip(y)
+        .filter(|(px, _)| (*px - at).abs() <= 0.5 * dx)
+        .map(|(_, py)| py + 0.5 * dx)
+        .fold(0.0, f64::max)
+}
+
+/// The failure line in the initial configuration: at `x`, the lowest initial position of the
+/// particles that moved more than `threshold` (None if none moved there).
+pub fn failure_line_height(snap: &Snapshot, at: f64, dx: f64, threshold: f64) -> Option<f64> {
+    (0..snap.x.len())
+        .filter(|&i| (snap.x0[i] - at).abs() <= 0.5 * dx)
+        .filter(|&i| {
+            ((snap.x[i] - snap.x0[i]).powi(2) + (snap.y[i] - snap.y0[i]).powi(2)).sqrt() > threshold
+        })
+        .map(|i| snap.y0[i] - 0.5 * dx)
+        .reduce(f64::min)
+}
+
+fn rms(pairs: impl Iterator<Item = (f64, f64)>) -> f64 {
+    let (sum, n) = pairs.fold((0.0, 0usize), |(s, n), (a, b)| (s + (a - b).powi(2), n + 1));
+    (sum / n.max(1) as f64).sqrt()
+}
+
+pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
+    let dx = if quick { 0.005 } else { 0.002 };
+    let scene = Scene::load(
+        &paths.case("bui2008_collapse"),
+        &[format!("numerics.spacing={dx}")],
+    )
+    .map_err(|e| e.to_string())?;
+    let mut snaps = Vec::new();
+    let outcome = run_with(
+        scene,
+        &RunOptions {
+            out_dir: paths.scratch("bui2008_collapse"),
+            quiet: false,
+            frames: false,
+        },
+        |sim| snaps.push(Snapshot::of(sim)),
+    )
+    .map_err(|e| e.to_string())?;
+    if let Some(b) = &outcome.breakdown {
+        return Err(format!("the Bui collapse run stopped: {b}"));
+    }
+    let sim = &outcome.simulation;
+    let last = snaps.last().cloned().ok_or("no output")?;
+    let surface = read_xy_csv(&paths.data("bui2008_collapse_final_surface.csv"))?;
+    let failure = read_xy_csv(&paths.data("bui2008_collapse_failure_line.csv"))?;
+    let runout = front(&sim.soil.position, &Vector2::new(1.0, 0.0), dx);
+    let surface_rms = rms(surface
+        .iter()
+        .map(|&(x, y)| (surface_height(&last.x, &last.y, x, dx), y)));
+    let threshold = 0.005;
+    let sim_failure: Vec<(f64, f64)> = failure
+        .iter()
+        .filter_map(|&(x, _)| failure_line_height(&last, x, dx, threshold).map(|y| (x, y)))
+        .collect();
+    let failure_rms = rms(failure.iter().filter_map(|&(x, y)| {
+        failure_line_height(&last, x, dx, threshold).map(|s| (s, y))
+    }));
+    let dir = paths.figures();
+    let mut section = Section {
+        title: "Bui et al. (2008) aluminium-bar collapse".into(),
+        ..Default::default()
+    };
+    section.text.push(format!(
+        "Block 0.20 m × 0.10 m, φ = 19.8°, c = 0, ψ = 0, E = 0.84 MPa, ν = 0.3, ρ = 2650 kg/m³, \
+         spacing {dx} m ({} particles), cubic spline h = 1.2 dx, no-slip floor, stress-free start, \
+         run to {:.2} s ({} steps, {:.0} s wall). Runout: the furthest particle with at least 3 \
+         neighbours within 1.5 dx, plus dx/2. Simulated failure line: the lowest initial position \
+         of particles displaced more than {threshold} m.",
+        sim.soil.len(),
+        sim.time,
+        sim.steps,
+        outcome.summary.wall_time_s
+    ));
+    section.checks.push(Check {
+        name: "bui2008_collapse runout".into(),
+        reference: "Bui et al. 2008 experiment, 0.44 m".into(),
+        metric: "runout (m)".into(),
+        value: format!("{runout:.3}"),
+        tolerance: "±15%".into(),
+        pass: Some((runout - EXPERIMENT_RUNOUT).abs() <= 0.15 * EXPERIMENT_RUNOUT),
+    });
+    section.checks.push(Check {
+        name: "bui2008_collapse final surface".into(),
+        reference: "experiment, 23 digitised points".into(),
+        metric: "RMS height error (m)".into(),
+        value: format!("{surface_rms:.4}"),
+        tolerance: "—".into(),
+        pass: None,
+    });
+    section.checks.push(Check {
+        name: "bui2008_collapse failure line".into(),
+        reference: "experiment, 9 digitised points".into(),
+        metric: "RMS height error (m)".into(),
+        value: format!("{failure_rms:.4} ({} of {} points)", sim_failure.len(), failure.len()),
+        tolerance: "—".into(),
+        pass: None,
+    });
+    let walls = figures::wall_points(sim);
+    for snap in snaps.iter().filter(|s| {
+        [0.1, 0.25, 0.5].iter().any(|t| (s.time - t).abs() < 1e-6) || s.time == last.time
+    }) {
+        section
+            .figures
+            .extend(figures::fields(&dir, "bui2008_collapse", "Bui 2008 collapse", snap, &walls, dx)?);
+    }
+    let line = |label: &str, pts: &[(f64, f64)], colour, dashed| Polyline {
+        label: label.into(),
+        points: pts.to_vec(),
+        colour,
+        dashed,
+    };
+    section.figures.push(figures::final_over_initial(
+        &dir,
+        "bui2008_collapse",
+        "Bui 2008 collapse",
+        &last,
+        dx,
+        &[
+            line("experiment: final surface", &surface, (0, 0, 0), false),
+            line("experiment: failure line", &failure, (200, 30, 30), true),
+            line("simulated failure line", &sim_failure, (30, 150, 30), true),
+        ],
+    )?);
+    Ok(section)
+}

@@ -1,0 +1,146 @@
+//! The thesis's three dry slopes (and the 2:1 variant of slope 3), each from a stress-free start
+//! (as the thesis) and from the gravity-ramp start: does it fail or stand?
+
+use super::figures::{self, Snapshot};
+use super::{Check, Paths, Section};
+use crate::run::{run_with, RunOptions};
+use crate::scene::Scene;
+
+struct Slope {
+    case: &'static str,
+    title: &'static str,
+    /// Height of the face (m): a slope "fails" when some particle moves more than a tenth of it.
+    face_height: f64,
+    /// What THESIS.md expects.
+    expected_to_fail: bool,
+    /// Output times drawn for the stress-free run.
+    figure_times: &'static [f64],
+    quick_end: f64,
+}
+
+const SLOPES: [Slope; 4] = [
+    Slope {
+        case: "thesis_slope1_granular",
+        title: "Slope 1 (granular block)",
+        face_height: 1.0,
+        expected_to_fail: true,
+        figure_times: &[0.5, 1.0, 2.0],
+        quick_end: 1.0,
+    },
+    Slope {
+        case: "thesis_slope2_cohesive",
+        title: "Slope 2 (cohesive, 45°)",
+        face_height: 10.0,
+        expected_to_fail: true,
+        figure_times: &[1.0, 2.0, 4.0, 8.0],
+        quick_end: 3.0,
+    },
+    Slope {
+        case: "thesis_slope3_foundation",
+        title: "Slope 3 (45° on a foundation)",
+        face_height: 10.0,
+        expected_to_fail: true,
+        figure_times: &[2.0, 5.0, 10.0, 20.0, 60.0],
+        quick_end: 10.0,
+    },
+    Slope {
+        case: "thesis_slope3_foundation_2to1",
+        title: "Slope 3, 2:1 variant",
+        face_height: 10.0,
+        expected_to_fail: false,
+        figure_times: &[10.0, 60.0],
+        quick_end: 10.0,
+    },
+];
+
+pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
+    let mut section = Section {
+        title: "Thesis slopes: fail or stand".into(),
+        ..Default::default()
+    };
+    section.text.push(
+        "Each slope runs from the thesis's stress-free start (full gravity at once) and from the \
+         gravity-ramp start (gravity raised over two fundamental shear periods with velocity \
+         damping, held for two more, then released at rest). A slope counts as failed when some \
+         particle has moved more than a tenth of the face height by the end time."
+            .into(),
+    );
+    let dir = paths.figures();
+    let mut rows = vec![
+        "| slope | start | end time (s) | max displacement (m) | verdict | thesis expects | max plastic strain | steps | wall time (s) |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|".to_string(),
+    ];
+    for slope in &SLOPES {
+        for start in ["stress_free", "gravity_ramp"] {
+            let mut overrides = vec![format!("initial_stress.kind=\"{start}\"")];
+            if quick {
+                overrides.push(format!("time.end={}", slope.quick_end));
+            }
+            let scene = Scene::load(&paths.case(slope.case), &overrides).map_err(|e| e.to_string())?;
+            let spacing = scene.spacing();
+            let mut snaps = Vec::new();
+            let outcome = run_with(
+                scene,
+                &RunOptions {
+                    out_dir: paths.scratch(&format!("{}_{start}", slope.case)),
+                    quiet: false,
+                    frames: false,
+                },
+                |sim| {
+                    if start == "stress_free"
+                        && slope.figure_times.iter().any(|t| (sim.time - t).abs() < 1e-6)
+                    {
+                        snaps.push(Snapshot::of(sim));
+                    }
+                },
+            )
+            .map_err(|e| e.to_string())?;
+            let sim = &outcome.simulation;
+            let s = &outcome.summary;
+            let failed = s.max_displacement_m > 0.1 * slope.face_height;
+            let verdict = |f: bool| if f { "fails" } else { "stands" };
+            let stopped = outcome
+                .breakdown
+                .as_ref()
+                .map(|b| format!(" (stopped: {b})"))
+                .unwrap_or_default();
+            rows.push(format!(
+                "| {} | {start} | {:.2} | {:.3} | {}{stopped} | {} | {:.3} | {} | {:.0} |",
+                slope.title,
+                s.sim_time_s,
+                s.max_displacement_m,
+                verdict(failed),
+                verdict(slope.expected_to_fail),
+                s.max_plastic_strain,
+                s.steps,
+                s.wall_time_s
+            ));
+            section.checks.push(Check {
+                name: format!("{} ({start})", slope.case),
+                reference: format!("THESIS.md: {}", verdict(slope.expected_to_fail)),
+                metric: "max displacement / face height".into(),
+                value: format!("{:.3} → {}", s.max_displacement_m / slope.face_height, verdict(failed)),
+                tolerance: "fails if > 0.1".into(),
+                pass: Some(failed == slope.expected_to_fail && outcome.breakdown.is_none()),
+            });
+            let stem = format!("{}_{start}", slope.case);
+            let walls = figures::wall_points(sim);
+            for snap in &snaps {
+                section
+                    .figures
+                    .extend(figures::fields(&dir, &stem, slope.title, snap, &walls, spacing)?);
+            }
+            let last = Snapshot::of(sim);
+            section.figures.push(figures::final_over_initial(
+                &dir,
+                &stem,
+                &format!("{} ({start})", slope.title),
+                &last,
+                spacing,
+                &[],
+            )?);
+        }
+    }
+    section.text.push(rows.join("\n"));
+    Ok(section)
+}
