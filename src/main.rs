@@ -35,6 +35,17 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Factor of safety of a slope case; prints JSON.
+    Fos {
+        case: PathBuf,
+        #[arg(long, value_enum, default_value = "bishop")]
+        method: FosMethod,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Worker threads for the SPH trials (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Run the validation cases; write validation/REPORT.md and figures.
     Validate {
         /// Validation names (bui2008_collapse, thesis_slopes) or `all`.
@@ -56,6 +67,14 @@ enum Command {
     },
 }
 
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum FosMethod {
+    /// Bishop's simplified method, critical circle search.
+    Bishop,
+    /// SPH shear-strength reduction.
+    Srm,
+}
+
 const EXIT_BAD_INPUT: u8 = 2;
 const EXIT_RUN_STOPPED: u8 = 3;
 
@@ -74,6 +93,38 @@ fn default_out(case: &Path) -> PathBuf {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "case".into());
     PathBuf::from("out").join(stem)
+}
+
+fn fos_bishop(scene: &Scene) -> Result<String, String> {
+    use geosph::stability::{bishop, section};
+    let sec = section::section_of(scene)?;
+    let r = bishop::critical_circle(&sec, &bishop::default_search(&sec))
+        .ok_or("no admissible slip circle was found")?;
+    Ok(serde_json::json!({
+        "method": "bishop",
+        "fos": r.fos,
+        "circle": { "xc": r.circle.xc, "yc": r.circle.yc, "r": r.circle.r },
+        "entry_x": r.entry[0],
+        "exit_x": r.exit[0],
+    })
+    .to_string())
+}
+
+fn fos_srm(scene: &Scene) -> Result<String, String> {
+    use geosph::stability::{section, srm};
+    section::section_of(scene)?; // the same refusals as Bishop (no circular-slip meaning)
+    let r = srm::strength_reduction(scene, 0.02)?;
+    Ok(serde_json::json!({
+        "method": "srm",
+        "fos": r.fos,
+        "bracket": r.bracket,
+        "entry_x": r.entry[0],
+        "exit_x": r.exit[0],
+        "entry": r.entry,
+        "exit": r.exit,
+        "trials": r.trials,
+    })
+    .to_string())
 }
 
 /// Validation and benchmarks run from the project root (where `cases/` and `validation/` are).
@@ -133,6 +184,35 @@ fn main() -> ExitCode {
                 Err(RunError::Io(e)) => {
                     eprintln!("error: {e}");
                     ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Fos {
+            case,
+            method,
+            set,
+            threads,
+        } => {
+            set_threads(threads);
+            let scene = match Scene::load(&case, &set) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            };
+            let answer = match method {
+                FosMethod::Bishop => fos_bishop(&scene),
+                FosMethod::Srm => fos_srm(&scene),
+            };
+            match answer {
+                Ok(json) => {
+                    println!("{json}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {}: {e}", case.display());
+                    ExitCode::from(EXIT_BAD_INPUT)
                 }
             }
         }

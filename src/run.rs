@@ -182,7 +182,11 @@ pub fn run_with(
     let started = Instant::now();
     let mut sim = Simulation::new(scene).map_err(RunError::Case)?;
     let dir = &opts.out_dir;
-    let folder = if opts.frames { dir.join("frames") } else { dir.clone() };
+    let folder = if opts.frames {
+        dir.join("frames")
+    } else {
+        dir.clone()
+    };
     std::fs::create_dir_all(&folder)
         .map_err(|e| RunError::Io(format!("cannot create {}: {e}", folder.display())))?;
     let name = sim.scene.name.clone();

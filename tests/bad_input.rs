@@ -38,27 +38,105 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
         GOOD.replacen(from, to, 1)
     };
     vec![
-        ("unknown_key", replace("end = 0.1", "end = 0.1\nfinish = 3"), "finish"),
+        (
+            "unknown_key",
+            replace("end = 0.1", "end = 0.1\nfinish = 3"),
+            "finish",
+        ),
         ("missing_key", replace("spacing = 0.05\n", ""), "spacing"),
         ("wrong_type", replace("end = 0.1", "end = \"soon\""), "end"),
         ("syntax", replace("[time]", "[time"), "TOML"),
-        ("negative_spacing", replace("spacing = 0.05", "spacing = -0.05"), "numerics.spacing"),
+        (
+            "negative_spacing",
+            replace("spacing = 0.05", "spacing = -0.05"),
+            "numerics.spacing",
+        ),
         ("zero_end", replace("end = 0.1", "end = 0.0"), "time.end"),
-        ("output_after_end", replace("output_interval = 0.05", "output_interval = 5.0"), "time.output_interval"),
-        ("cfl_too_large", replace("end = 0.1", "end = 0.1\ncfl = 0.9"), "time.cfl"),
-        ("poisson_half", replace("poisson_ratio = 0.3", "poisson_ratio = 0.5"), "material.0.poisson_ratio"),
-        ("negative_modulus", replace("youngs_modulus = 1e6", "youngs_modulus = -1e6"), "material.0.youngs_modulus"),
-        ("friction_90", replace("friction_angle = 30.0", "friction_angle = 95.0"), "material.0.friction_angle"),
-        ("dilatancy_above_friction", replace("friction_angle = 30.0", "friction_angle = 30.0\ndilatancy_angle = 40.0"), "dilatancy_angle"),
-        ("unknown_material", replace("material = \"sand\"", "material = \"clay\""), "soil.0.material"),
-        ("empty_rectangle", replace("max = [0.5, 0.5]", "max = [0.0, 0.5]"), "soil.0.max"),
-        ("tiny_shape", replace("max = [0.5, 0.5]", "max = [0.01, 0.01]"), "soil.0.shape"),
-        ("unknown_kernel", replace("spacing = 0.05", "spacing = 0.05\nkernel = \"gaussian\""), "gaussian"),
-        ("wall_normal", replace("normal = [0.0, 1.0]", "normal = [0.5, 0.5]"), "wall.0.normal"),
+        (
+            "output_after_end",
+            replace("output_interval = 0.05", "output_interval = 5.0"),
+            "time.output_interval",
+        ),
+        (
+            "cfl_too_large",
+            replace("end = 0.1", "end = 0.1\ncfl = 0.9"),
+            "time.cfl",
+        ),
+        (
+            "poisson_half",
+            replace("poisson_ratio = 0.3", "poisson_ratio = 0.5"),
+            "material.0.poisson_ratio",
+        ),
+        (
+            "negative_modulus",
+            replace("youngs_modulus = 1e6", "youngs_modulus = -1e6"),
+            "material.0.youngs_modulus",
+        ),
+        (
+            "friction_90",
+            replace("friction_angle = 30.0", "friction_angle = 95.0"),
+            "material.0.friction_angle",
+        ),
+        (
+            "dilatancy_above_friction",
+            replace(
+                "friction_angle = 30.0",
+                "friction_angle = 30.0\ndilatancy_angle = 40.0",
+            ),
+            "dilatancy_angle",
+        ),
+        (
+            "unknown_material",
+            replace("material = \"sand\"", "material = \"clay\""),
+            "soil.0.material",
+        ),
+        (
+            "empty_rectangle",
+            replace("max = [0.5, 0.5]", "max = [0.0, 0.5]"),
+            "soil.0.max",
+        ),
+        (
+            "tiny_shape",
+            replace("max = [0.5, 0.5]", "max = [0.01, 0.01]"),
+            "soil.0.shape",
+        ),
+        (
+            "unknown_kernel",
+            replace("spacing = 0.05", "spacing = 0.05\nkernel = \"gaussian\""),
+            "gaussian",
+        ),
+        (
+            "wall_normal",
+            replace("normal = [0.0, 1.0]", "normal = [0.5, 0.5]"),
+            "wall.0.normal",
+        ),
         // the elastic K0 = ν/(1 − ν) of ν = 0.3 lies outside the φ = 30° cone at c = 0
-        ("elastic_k0_outside_yield", replace("[[material]]", "[initial_stress]\nkind = \"geostatic\"\nk0 = 0.4286\n[[material]]"), "initial_stress.k0"),
-        ("no_strength", replace("friction_angle = 30.0", "friction_angle = 0.0"), "no strength"),
-        ("unknown_shape", replace("shape = \"rectangle\"", "shape = \"circle\""), "circle"),
+        (
+            "elastic_k0_outside_yield",
+            replace(
+                "[[material]]",
+                "[initial_stress]\nkind = \"geostatic\"\nk0 = 0.4286\n[[material]]",
+            ),
+            "initial_stress.k0",
+        ),
+        (
+            "stray_ramp_key",
+            replace(
+                "[[material]]",
+                "[initial_stress]\nkind = \"stress_free\"\nramp_time = 1.0\n[[material]]",
+            ),
+            "ramp_time",
+        ),
+        (
+            "no_strength",
+            replace("friction_angle = 30.0", "friction_angle = 0.0"),
+            "no strength",
+        ),
+        (
+            "unknown_shape",
+            replace("shape = \"rectangle\"", "shape = \"circle\""),
+            "circle",
+        ),
     ]
 }
 
@@ -73,7 +151,11 @@ fn bad_case_files_are_refused_with_exit_code_2_and_nothing_written() {
         .arg(&good)
         .output()
         .unwrap();
-    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
     let cases = bad_cases();
     assert!(cases.len() >= 10);
     for (name, text, expected) in cases {
@@ -87,9 +169,19 @@ fn bad_case_files_are_refused_with_exit_code_2_and_nothing_written() {
             }
             let output = cmd.output().unwrap();
             let stderr = String::from_utf8_lossy(&output.stderr);
-            assert_eq!(output.status.code(), Some(2), "{name} ({command}): {stderr}");
-            assert!(stderr.contains(&format!("{name}.toml")), "{name}: file not named: {stderr}");
-            assert!(stderr.contains(expected), "{name}: `{expected}` not in: {stderr}");
+            assert_eq!(
+                output.status.code(),
+                Some(2),
+                "{name} ({command}): {stderr}"
+            );
+            assert!(
+                stderr.contains(&format!("{name}.toml")),
+                "{name}: file not named: {stderr}"
+            );
+            assert!(
+                stderr.contains(expected),
+                "{name}: `{expected}` not in: {stderr}"
+            );
             assert!(!out_dir.exists(), "{name}: output was written");
         }
     }

@@ -19,6 +19,10 @@ pub struct RampReport {
     pub max_plastic_strain: f64,
     /// Largest displacement while settling (reset to zero afterwards).
     pub max_displacement_m: f64,
+    /// Largest displacement over the third and over the last quarter of the settling time: a
+    /// soil at rest shows decaying increments, a failing one steady (or growing) ones.
+    pub third_quarter_displacement_m: f64,
+    pub last_quarter_displacement_m: f64,
 }
 
 /// σ_yy = −g Σ ρ dz over the soil above each particle in its lattice column (half its own
@@ -97,10 +101,17 @@ impl Simulation {
     /// settle 2 T1, ζ = 2π/T1 (half the critical damping of that mode). Afterwards velocities,
     /// displacements, plastic strain and the clock are reset: the run starts at rest from the
     /// settled stress. Does nothing for the other starts.
-    pub fn settle_under_gravity(
-        &mut self,
-        mut on_step: impl FnMut(f64, f64),
-    ) -> Result<(), Breakdown> {
+    pub fn settle_under_gravity(&mut self, on_step: impl FnMut(f64, f64)) -> Result<(), Breakdown> {
+        self.ramp_gravity(on_step)?;
+        if self.ramp.is_some() {
+            self.release_at_rest();
+        }
+        Ok(())
+    }
+
+    /// The ramp and settling of `settle_under_gravity`, leaving the settled state (velocities,
+    /// displacements and plastic strain of the settling) in place for inspection.
+    pub fn ramp_gravity(&mut self, mut on_step: impl FnMut(f64, f64)) -> Result<(), Breakdown> {
         let InitialStress::GravityRamp {
             ramp_time,
             settle_time,
@@ -132,13 +143,24 @@ impl Simulation {
         let total = ramp + settle;
         let (mut ke_peak, mut ke): (f64, f64) = (0.0, 0.0);
         let start_steps = self.steps;
-        while self.time < total {
-            self.gravity_scale = (self.time / ramp).min(1.0);
-            self.step(total)?;
-            ke = self.kinetic_energy();
-            ke_peak = ke_peak.max(ke);
-            on_step(self.time, total);
+        let quarters = [ramp + 0.5 * settle, ramp + 0.75 * settle, total];
+        let mut marks: Vec<Vec<nalgebra::Vector2<f64>>> = Vec::new();
+        for stop in quarters {
+            while self.time < stop * (1.0 - 1e-12) {
+                self.gravity_scale = (self.time / ramp).min(1.0);
+                self.step(stop)?;
+                ke = self.kinetic_energy();
+                ke_peak = ke_peak.max(ke);
+                on_step(self.time, total);
+            }
+            marks.push(self.soil.position.clone());
         }
+        let moved = |a: &[nalgebra::Vector2<f64>], b: &[nalgebra::Vector2<f64>]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).norm())
+                .fold(0.0, f64::max)
+        };
         self.ramp = Some(RampReport {
             ramp_time_s: ramp,
             settle_time_s: settle,
@@ -147,7 +169,15 @@ impl Simulation {
             kinetic_energy_ratio: if ke_peak > 0.0 { ke / ke_peak } else { 0.0 },
             max_plastic_strain: self.soil.plastic_strain.iter().copied().fold(0.0, f64::max),
             max_displacement_m: self.max_displacement(),
+            third_quarter_displacement_m: moved(&marks[1], &marks[0]),
+            last_quarter_displacement_m: moved(&marks[2], &marks[1]),
         });
+        Ok(())
+    }
+
+    /// Starts the run proper from the current state at rest: gravity in full, no damping,
+    /// clock, velocities, displacements and plastic strain reset.
+    pub fn release_at_rest(&mut self) {
         self.damping = 0.0;
         self.gravity_scale = 1.0;
         self.time = 0.0;
@@ -160,6 +190,5 @@ impl Simulation {
             .iter_mut()
             .for_each(|v| *v = nalgebra::Vector2::zeros());
         soil.plastic_strain.iter_mut().for_each(|e| *e = 0.0);
-        Ok(())
     }
 }

@@ -89,6 +89,12 @@ fn default_kernel() -> KernelKind {
     KernelKind::CubicSpline
 }
 
+impl Default for InitialStress {
+    fn default() -> Self {
+        InitialStress::StressFree {}
+    }
+}
+
 /// Monaghan's artificial viscosity Π_ij = (−α c̄ φ_ij + β φ_ij²)/ρ̄.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -140,12 +146,12 @@ fn default_as_epsilon() -> f64 {
 }
 
 /// How the soil's stress starts.
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum InitialStress {
-    /// Zero stress, full gravity at once (the thesis's start).
-    #[default]
-    StressFree,
+    /// Zero stress, full gravity at once (the thesis's start). (A struct variant, so that
+    /// stray keys are refused like everywhere else.)
+    StressFree {},
     /// Gravity raised linearly over `ramp_time`, then held for `settle_time`, with velocity
     /// damping `damping` (1/s); the soil then starts the run at rest. Defaults follow the
     /// fundamental shear period of the soil body.

@@ -219,7 +219,7 @@ fn check_walls(scene: &Scene) -> Check {
 
 fn check_initial_stress(scene: &Scene) -> Check {
     match &scene.case.initial_stress {
-        InitialStress::StressFree => Ok(()),
+        InitialStress::StressFree {} => Ok(()),
         InitialStress::GravityRamp {
             ramp_time,
             settle_time,

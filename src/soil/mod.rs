@@ -260,10 +260,9 @@ impl<const D: usize> SoilStage<D> {
                         c_bar,
                         0.5 * (rho_i + rho_j),
                     );
-                    let t = sigma_i
-                        + specific[j]
-                        + num.pair_artificial_stress(art_r[i] + art_r[j], r)
-                        - SMatrix::<f64, D, D>::identity() * pi_ij;
+                    let t =
+                        sigma_i + specific[j] + num.pair_artificial_stress(art_r[i] + art_r[j], r)
+                            - SMatrix::<f64, D, D>::identity() * pi_ij;
                     a += t * grad * soil.mass[j];
                 }
                 let mass_b = rho_i * num.spacing.powi(D as i32);
@@ -345,7 +344,10 @@ mod tests {
         for k in 0..1000 {
             let r = 0.024 * k as f64 / 1000.0;
             let exact = (kernel.w(r) / kernel.w(0.01)).powf(n);
-            assert!((num.stress_weight(r) - exact).abs() < 1e-6 * n.exp(), "r = {r}");
+            assert!(
+                (num.stress_weight(r) - exact).abs() < 1e-6 * n.exp(),
+                "r = {r}"
+            );
         }
         assert_eq!(num.stress_weight(0.025), 0.0);
     }

@@ -1,4 +1,6 @@
-//! Limit-equilibrium slope stability by the method of slices (circular slip surfaces),
-//! a classical reference for the factors of safety of the SPH simulations.
+//! Slope stability: Bishop's simplified limit equilibrium (independent of the SPH code, so that
+//! it can check it) and SPH shear-strength reduction.
 
 pub mod bishop;
+pub mod section;
+pub mod srm;

@@ -73,9 +73,9 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         .iter()
         .filter_map(|&(x, _)| failure_line_height(&last, x, dx, threshold).map(|y| (x, y)))
         .collect();
-    let failure_rms = rms(failure.iter().filter_map(|&(x, y)| {
-        failure_line_height(&last, x, dx, threshold).map(|s| (s, y))
-    }));
+    let failure_rms = rms(failure
+        .iter()
+        .filter_map(|&(x, y)| failure_line_height(&last, x, dx, threshold).map(|s| (s, y))));
     let dir = paths.figures();
     let mut section = Section {
         title: "Bui et al. (2008) aluminium-bar collapse".into(),
@@ -112,7 +112,11 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         name: "bui2008_collapse failure line".into(),
         reference: "experiment, 9 digitised points".into(),
         metric: "RMS height error (m)".into(),
-        value: format!("{failure_rms:.4} ({} of {} points)", sim_failure.len(), failure.len()),
+        value: format!(
+            "{failure_rms:.4} ({} of {} points)",
+            sim_failure.len(),
+            failure.len()
+        ),
         tolerance: "—".into(),
         pass: None,
     });
@@ -120,9 +124,14 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
     for snap in snaps.iter().filter(|s| {
         [0.1, 0.25, 0.5].iter().any(|t| (s.time - t).abs() < 1e-6) || s.time == last.time
     }) {
-        section
-            .figures
-            .extend(figures::fields(&dir, "bui2008_collapse", "Bui 2008 collapse", snap, &walls, dx)?);
+        section.figures.extend(figures::fields(
+            &dir,
+            "bui2008_collapse",
+            "Bui 2008 collapse",
+            snap,
+            &walls,
+            dx,
+        )?);
     }
     let line = |label: &str, pts: &[(f64, f64)], colour, dashed| Polyline {
         label: label.into(),

@@ -20,7 +20,11 @@ pub struct Snapshot {
 impl Snapshot {
     pub fn of(sim: &Simulation) -> Self {
         let s = &sim.soil;
-        let field = |name| (0..s.len()).map(|i| soil_scalar(s, name, i).unwrap()).collect();
+        let field = |name| {
+            (0..s.len())
+                .map(|i| soil_scalar(s, name, i).unwrap())
+                .collect()
+        };
         Snapshot {
             time: sim.time,
             x: s.position.iter().map(|p| p.x).collect(),
@@ -44,10 +48,25 @@ pub fn fields(
 ) -> Result<Vec<(String, String)>, String> {
     let mut out = Vec::new();
     let vmax = snap.velocity_x.iter().map(|v| v.abs()).fold(1e-6, f64::max);
-    let pmax = snap.plastic_strain.iter().copied().fold(1e-6, f64::max).min(1.0);
+    let pmax = snap
+        .plastic_strain
+        .iter()
+        .copied()
+        .fold(1e-6, f64::max)
+        .min(1.0);
     for (field, values, label, range) in [
-        ("plastic_strain", &snap.plastic_strain, "accumulated plastic strain (-)", (0.0, pmax)),
-        ("velocity_x", &snap.velocity_x, "horizontal velocity (m/s)", (-vmax, vmax)),
+        (
+            "plastic_strain",
+            &snap.plastic_strain,
+            "accumulated plastic strain (-)",
+            (0.0, pmax),
+        ),
+        (
+            "velocity_x",
+            &snap.velocity_x,
+            "horizontal velocity (m/s)",
+            (-vmax, vmax),
+        ),
     ] {
         let file = format!("{stem}_{field}_t{:06.2}.png", snap.time);
         let caption = format!("{title}: {label} at t = {:.2} s", snap.time);
@@ -80,7 +99,10 @@ pub fn final_over_initial(
     lines: &[Polyline],
 ) -> Result<(String, String), String> {
     let file = format!("{stem}_final_over_initial.png");
-    let caption = format!("{title}: shape at t = {:.2} s over the initial shape", snap.time);
+    let caption = format!(
+        "{title}: shape at t = {:.2} s over the initial shape",
+        snap.time
+    );
     plot::shapes_overlay(
         dir.join(&file),
         &caption,

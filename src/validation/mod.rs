@@ -101,7 +101,9 @@ pub fn write_report(sections: &[Section], quick: bool, paths: &Paths) -> Result<
         if quick { " --quick" } else { "" },
         commit(&paths.root)
     ));
-    md.push_str("| check | reference | metric | value | tolerance | result |\n|---|---|---|---|---|---|\n");
+    md.push_str(
+        "| check | reference | metric | value | tolerance | result |\n|---|---|---|---|---|---|\n",
+    );
     for s in sections {
         for c in &s.checks {
             let result = match c.pass {
@@ -132,8 +134,8 @@ pub fn write_report(sections: &[Section], quick: bool, paths: &Paths) -> Result<
 
 /// Reads a two-column CSV of reference data (lines starting with `#` and the header skipped).
 pub fn read_xy_csv(path: &Path) -> Result<Vec<(f64, f64)>, String> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut out = Vec::new();
     for line in text.lines().filter(|l| !l.starts_with('#')) {
         let mut it = line.split(',').map(|v| v.trim().parse::<f64>());

@@ -76,7 +76,8 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
             if quick {
                 overrides.push(format!("time.end={}", slope.quick_end));
             }
-            let scene = Scene::load(&paths.case(slope.case), &overrides).map_err(|e| e.to_string())?;
+            let scene =
+                Scene::load(&paths.case(slope.case), &overrides).map_err(|e| e.to_string())?;
             let spacing = scene.spacing();
             let mut snaps = Vec::new();
             let outcome = run_with(
@@ -88,7 +89,10 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
                 },
                 |sim| {
                     if start == "stress_free"
-                        && slope.figure_times.iter().any(|t| (sim.time - t).abs() < 1e-6)
+                        && slope
+                            .figure_times
+                            .iter()
+                            .any(|t| (sim.time - t).abs() < 1e-6)
                     {
                         snaps.push(Snapshot::of(sim));
                     }
@@ -119,16 +123,25 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
                 name: format!("{} ({start})", slope.case),
                 reference: format!("THESIS.md: {}", verdict(slope.expected_to_fail)),
                 metric: "max displacement / face height".into(),
-                value: format!("{:.3} → {}", s.max_displacement_m / slope.face_height, verdict(failed)),
+                value: format!(
+                    "{:.3} → {}",
+                    s.max_displacement_m / slope.face_height,
+                    verdict(failed)
+                ),
                 tolerance: "fails if > 0.1".into(),
                 pass: Some(failed == slope.expected_to_fail && outcome.breakdown.is_none()),
             });
             let stem = format!("{}_{start}", slope.case);
             let walls = figures::wall_points(sim);
             for snap in &snaps {
-                section
-                    .figures
-                    .extend(figures::fields(&dir, &stem, slope.title, snap, &walls, spacing)?);
+                section.figures.extend(figures::fields(
+                    &dir,
+                    &stem,
+                    slope.title,
+                    snap,
+                    &walls,
+                    spacing,
+                )?);
             }
             let last = Snapshot::of(sim);
             section.figures.push(figures::final_over_initial(

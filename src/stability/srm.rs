@@ -1,0 +1,214 @@
+//! SPH shear-strength reduction: the factor F by which tan φ and c must be divided for the
+//! slope to fail under gravity (Dawson, Roth & Drescher 1999; Griffiths & Lane 1999 for the
+//! finite-element version), tan φ_F = tan φ / F, c_F = c / F, found by bisection.
+//!
+//! Each trial starts stress-free and brings the soil to rest with the `gravity_ramp` start
+//! (gravity ramped over 2 T1 with velocity damping, held for 4 T1; T1 the fundamental shear
+//! period). Failure criterion: the soil has not come to rest, i.e. the largest particle
+//! displacement over the last quarter of the hold exceeds 10⁻⁴ H (H the slope height) and is
+//! at least half of that over the third quarter (damped motion of a soil at rest decays by
+//! e^(−2π) ≈ 0.002 per quarter; a failing slope slides at a steady damped speed). F < 1
+//! strengthens the soil, so the bracket reaches below 1 for slopes that fail under gravity.
+
+use crate::integrate::Simulation;
+use crate::scene::{InitialStress, MaterialSpec, Scene};
+use serde::Serialize;
+
+/// One trial of the bisection.
+#[derive(Clone, Debug, Serialize)]
+pub struct Trial {
+    pub factor: f64,
+    pub failed: bool,
+    pub max_displacement_m: f64,
+    pub third_quarter_displacement_m: f64,
+    pub last_quarter_displacement_m: f64,
+}
+
+/// The strength-reduction factor of safety and the slip band of the first failing trial.
+#[derive(Clone, Debug, Serialize)]
+pub struct SrmResult {
+    pub fos: f64,
+    /// Bracket [stable, failing] at the end of the bisection.
+    pub bracket: [f64; 2],
+    /// Where the slip band (plastic strain above a tenth of its maximum) meets the ground
+    /// surface: crest side and toe side, in the initial configuration.
+    pub entry: [f64; 2],
+    pub exit: [f64; 2],
+    pub trials: Vec<Trial>,
+    /// Soil state of the failing trial nearest to F (initial x, y and plastic strain).
+    #[serde(skip)]
+    pub band: Vec<([f64; 2], f64)>,
+}
+
+/// A copy of `scene` with every Drucker–Prager strength divided by `factor` and the gravity
+/// ramp as its start (its own ramp keys kept if it had them).
+pub fn reduced(scene: &Scene, factor: f64) -> Scene {
+    let mut s = scene.clone();
+    for m in &mut s.case.material {
+        if let MaterialSpec::DruckerPrager {
+            cohesion,
+            friction_angle,
+            dilatancy_angle,
+            ..
+        } = m
+        {
+            *cohesion /= factor;
+            *friction_angle = (friction_angle.to_radians().tan() / factor)
+                .atan()
+                .to_degrees();
+            *dilatancy_angle = dilatancy_angle.min(*friction_angle);
+        }
+    }
+    if !matches!(s.case.initial_stress, InitialStress::GravityRamp { .. }) {
+        s.case.initial_stress = InitialStress::GravityRamp {
+            ramp_time: None,
+            settle_time: None,
+            damping: None,
+        };
+    }
+    s
+}
+
+/// Height of the soil (m): its highest minus its lowest particle.
+fn slope_height(sim: &Simulation) -> f64 {
+    let ys = sim.soil.position.iter().map(|p| p.y);
+    let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| {
+        (l.min(y), h.max(y))
+    });
+    hi - lo
+}
+
+/// Runs one trial at `factor`.
+pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), String> {
+    let mut s = reduced(scene, factor);
+    let probe = Simulation::new(s.clone()).map_err(|e| e.to_string())?;
+    if let InitialStress::GravityRamp {
+        settle_time: settle_time @ None,
+        ..
+    } = &mut s.case.initial_stress
+    {
+        // twice the default hold: the criterion compares its last two quarters
+        let c_s = probe.soil_stage.as_ref().map_or(1.0, |st| {
+            st.materials
+                .iter()
+                .map(|m| m.shear_wave_speed())
+                .fold(f64::INFINITY, f64::min)
+        });
+        *settle_time = Some(4.0 * 4.0 * (slope_height(&probe) + probe.spacing()) / c_s);
+    }
+    let mut sim = Simulation::new(s).map_err(|e| e.to_string())?;
+    let height = slope_height(&sim);
+    let broke = sim.ramp_gravity(|_, _| {}).err();
+    let r = sim.ramp.ok_or("the trial did not settle")?;
+    let failed = broke.is_some()
+        || (r.last_quarter_displacement_m > 1e-4 * height
+            && r.last_quarter_displacement_m >= 0.5 * r.third_quarter_displacement_m);
+    Ok((
+        Trial {
+            factor,
+            failed,
+            max_displacement_m: r.max_displacement_m,
+            third_quarter_displacement_m: r.third_quarter_displacement_m,
+            last_quarter_displacement_m: r.last_quarter_displacement_m,
+        },
+        sim,
+    ))
+}
+
+/// Bisection on F until the bracket is narrower than `tolerance` (relative).
+pub fn strength_reduction(scene: &Scene, tolerance: f64) -> Result<SrmResult, String> {
+    let mut trials = Vec::new();
+    let run = |f: f64, trials: &mut Vec<Trial>| -> Result<(bool, Simulation), String> {
+        let (t, sim) = trial(scene, f)?;
+        let failed = t.failed;
+        trials.push(t);
+        Ok((failed, sim))
+    };
+    let (failed_at_one, sim_one) = run(1.0, &mut trials)?;
+    let (mut lo, mut hi, mut failing_sim) = if failed_at_one {
+        let mut hi = 1.0;
+        let mut lo = 0.7;
+        let mut sim_hi = sim_one;
+        loop {
+            let (failed, sim) = run(lo, &mut trials)?;
+            if !failed {
+                break;
+            }
+            (hi, sim_hi) = (lo, sim);
+            lo *= 0.7;
+            if lo < 0.05 {
+                return Err("the slope fails even with 20× its strength".into());
+            }
+        }
+        (lo, hi, sim_hi)
+    } else {
+        let mut lo = 1.0;
+        let mut hi = 1.5;
+        loop {
+            let (failed, sim) = run(hi, &mut trials)?;
+            if failed {
+                break (lo, hi, sim);
+            }
+            lo = hi;
+            hi *= 1.5;
+            if hi > 20.0 {
+                return Err("the slope stands even at 1/20 of its strength".into());
+            }
+        }
+    };
+    while (hi - lo) > tolerance * lo {
+        let mid = 0.5 * (lo + hi);
+        let (failed, sim) = run(mid, &mut trials)?;
+        if failed {
+            hi = mid;
+            failing_sim = sim;
+        } else {
+            lo = mid;
+        }
+    }
+    let (entry, exit, band) = slip_band(&failing_sim);
+    Ok(SrmResult {
+        fos: 0.5 * (lo + hi),
+        bracket: [lo, hi],
+        entry,
+        exit,
+        trials,
+        band,
+    })
+}
+
+/// The slip band of a failing trial and where it meets the initial ground surface.
+fn slip_band(sim: &Simulation) -> ([f64; 2], [f64; 2], Vec<([f64; 2], f64)>) {
+    let soil = &sim.soil;
+    let dx = sim.spacing();
+    let pmax = soil.plastic_strain.iter().copied().fold(0.0, f64::max);
+    let band: Vec<([f64; 2], f64)> = soil
+        .initial_position
+        .iter()
+        .zip(&soil.plastic_strain)
+        .map(|(x, &e)| ([x.x, x.y], e))
+        .collect();
+    // the initial surface: the top particle of each lattice column
+    let column = |x: f64| (x / dx).floor() as i64;
+    let mut top = std::collections::HashMap::new();
+    for (p, _) in &band {
+        let t = top.entry(column(p[0])).or_insert(f64::NEG_INFINITY);
+        *t = p[1].max(*t);
+    }
+    let near_surface: Vec<[f64; 2]> = band
+        .iter()
+        .filter(|(p, e)| *e > 0.1 * pmax && p[1] >= top[&column(p[0])] - 1.5 * dx)
+        .map(|(p, _)| *p)
+        .collect();
+    let entry = near_surface
+        .iter()
+        .copied()
+        .min_by(|a, b| a[0].total_cmp(&b[0]))
+        .unwrap_or([f64::NAN; 2]);
+    let exit = near_surface
+        .iter()
+        .copied()
+        .max_by(|a, b| a[0].total_cmp(&b[0]))
+        .unwrap_or([f64::NAN; 2]);
+    (entry, exit, band)
+}
