@@ -151,7 +151,7 @@ mod tests {
 
     #[test]
     fn exponent_of_a_power_law() {
-        let pts: Vec<(f64, f64)> = [1e3, 4e3, 1.6e4]
+        let pts: Vec<(f64, f64)> = [1e3f64, 4e3, 1.6e4]
             .iter()
             .map(|&n| (n, 2e-9 * n.powf(1.1)))
             .collect();

@@ -326,8 +326,7 @@ fn artificial_stress<const D: usize>(
                 r3 += e * e.transpose() * (scale * lam);
             }
         }
-        let r = in_plane::<D>(&r3);
-        r
+        in_plane::<D>(&r3)
     }
 }
 
@@ -370,7 +369,7 @@ mod tests {
         let compressive = Matrix3::identity() * -5.0;
         assert_eq!(
             artificial_stress::<2>(&compressive, 2.0, 0.5),
-            SMatrix::zeros()
+            SMatrix::<f64, 2, 2>::zeros()
         );
     }
 }

@@ -14,6 +14,9 @@ use crate::integrate::Simulation;
 use crate::scene::{InitialStress, MaterialSpec, Scene};
 use serde::Serialize;
 
+/// A soil particle's initial position and its plastic strain in a failing trial.
+pub type BandPoint = ([f64; 2], f64);
+
 /// One trial of the bisection.
 #[derive(Clone, Debug, Serialize)]
 pub struct Trial {
@@ -35,9 +38,9 @@ pub struct SrmResult {
     pub entry: [f64; 2],
     pub exit: [f64; 2],
     pub trials: Vec<Trial>,
-    /// Soil state of the failing trial nearest to F (initial x, y and plastic strain).
+    /// Soil state of the failing trial nearest to F.
     #[serde(skip)]
-    pub band: Vec<([f64; 2], f64)>,
+    pub band: Vec<BandPoint>,
 }
 
 /// A copy of `scene` with every Drucker–Prager strength divided by `factor` and the gravity
@@ -178,11 +181,11 @@ pub fn strength_reduction(scene: &Scene, tolerance: f64) -> Result<SrmResult, St
 }
 
 /// The slip band of a failing trial and where it meets the initial ground surface.
-fn slip_band(sim: &Simulation) -> ([f64; 2], [f64; 2], Vec<([f64; 2], f64)>) {
+fn slip_band(sim: &Simulation) -> ([f64; 2], [f64; 2], Vec<BandPoint>) {
     let soil = &sim.soil;
     let dx = sim.spacing();
     let pmax = soil.plastic_strain.iter().copied().fold(0.0, f64::max);
-    let band: Vec<([f64; 2], f64)> = soil
+    let band: Vec<BandPoint> = soil
         .initial_position
         .iter()
         .zip(&soil.plastic_strain)

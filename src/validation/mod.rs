@@ -4,6 +4,7 @@
 
 pub mod bui_collapse;
 pub mod figures;
+pub mod slope_stability;
 pub mod slopes;
 
 use std::path::{Path, PathBuf};
@@ -53,7 +54,7 @@ impl Paths {
 }
 
 /// The validation cases by name.
-pub const NAMES: [&str; 2] = ["bui2008_collapse", "thesis_slopes"];
+pub const NAMES: [&str; 3] = ["bui2008_collapse", "thesis_slopes", "slope_stability"];
 
 /// Runs the named validations (`all` for every one).
 pub fn run(names: &[String], quick: bool, paths: &Paths) -> Result<Vec<Section>, String> {
@@ -68,6 +69,7 @@ pub fn run(names: &[String], quick: bool, paths: &Paths) -> Result<Vec<Section>,
         let section = match name {
             "bui2008_collapse" => bui_collapse::validate(quick, paths)?,
             "thesis_slopes" => slopes::validate(quick, paths)?,
+            "slope_stability" => slope_stability::validate(quick, paths)?,
             other => {
                 return Err(format!(
                     "unknown validation `{other}`; known: {}",
