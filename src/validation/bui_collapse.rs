@@ -78,6 +78,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         .filter_map(|&(x, y)| failure_line_height(&last, x, dx, threshold).map(|s| (s, y))));
     let dir = paths.figures();
     let mut section = Section {
+        name: "bui2008_collapse".into(),
         title: "Bui et al. (2008) aluminium-bar collapse".into(),
         ..Default::default()
     };

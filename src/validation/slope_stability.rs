@@ -59,6 +59,7 @@ fn arc(c: &bishop::Circle, x0: f64, x1: f64) -> Vec<(f64, f64)> {
 
 pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
     let mut sec = Section {
+        name: "slope_stability".into(),
         title: "Slope stability: Bishop and SPH strength reduction".into(),
         ..Default::default()
     };

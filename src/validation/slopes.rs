@@ -55,6 +55,7 @@ const SLOPES: [Slope; 4] = [
 
 pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
     let mut section = Section {
+        name: "thesis_slopes".into(),
         title: "Thesis slopes: fail or stand".into(),
         ..Default::default()
     };
