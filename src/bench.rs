@@ -128,6 +128,39 @@ pub fn soil_bench(paths: &Paths) -> Result<String, String> {
     Ok(md)
 }
 
+/// Factor of safety of the Griffiths & Lane slope by SPH strength reduction against spacing and
+/// wall time, beside Bishop's answer and the published 1.4.
+pub fn fos_bench(paths: &Paths) -> Result<String, String> {
+    use crate::stability::{bishop, section, srm};
+    let case = "griffiths_lane_1999_ex1";
+    let base = Scene::load(&paths.case(case), &[]).map_err(|e| e.to_string())?;
+    let sec = section::section_of(&base)?;
+    let b = bishop::critical_circle(&sec, &bishop::default_search(&sec)).ok_or("no circle")?;
+    let mut md = format!(
+        "## Factor of safety against spacing: {case}\n\nBishop (simplified): F = {:.3}; \
+         published: about 1.4 (FE strength reduction), 1.38 (Bishop-Morgenstern chart).\n\n\
+         | spacing (m) | soil particles | SRM F | bracket | trials | wall (s) | error vs 1.4 |\n|---|---|---|---|---|---|---|\n",
+        b.fos
+    );
+    for dx in [1.0, 0.5, 0.25] {
+        let scene = Scene::load(&paths.case(case), &[format!("numerics.spacing={dx}")])
+            .map_err(|e| e.to_string())?;
+        let particles = crate::particles::build_soil(&scene).0.len();
+        let started = std::time::Instant::now();
+        let r = srm::strength_reduction(&scene, 0.02)?;
+        md.push_str(&format!(
+            "| {dx} | {particles} | {:.3} | [{:.3}, {:.3}] | {} | {:.1} | {:+.1}% |\n",
+            r.fos,
+            r.bracket[0],
+            r.bracket[1],
+            r.trials.len(),
+            started.elapsed().as_secs_f64(),
+            100.0 * (r.fos - 1.4) / 1.4
+        ));
+    }
+    Ok(md)
+}
+
 /// Runs the named benchmarks and writes `validation/BENCH.md`.
 pub fn run_benchmarks(names: &[String], paths: &Paths) -> Result<PathBuf, String> {
     let all = names.is_empty() || names.iter().any(|n| n == "all");
@@ -139,6 +172,10 @@ pub fn run_benchmarks(names: &[String], paths: &Paths) -> Result<PathBuf, String
     );
     if all || names.iter().any(|n| n == "soil") {
         md.push_str(&soil_bench(paths)?);
+    }
+    if all || names.iter().any(|n| n == "fos") {
+        md.push_str("\n");
+        md.push_str(&fos_bench(paths)?);
     }
     let path = paths.root.join("validation").join("BENCH.md");
     std::fs::write(&path, md).map_err(|e| format!("cannot write {}: {e}", path.display()))?;

@@ -48,7 +48,7 @@ enum Command {
     },
     /// Run the validation cases; write validation/REPORT.md and figures.
     Validate {
-        /// Validation names (bui2008_collapse, thesis_slopes) or `all`.
+        /// Validation names (bui2008_collapse, thesis_slopes, slope_stability) or `all`.
         names: Vec<String>,
         /// Shorter, coarser versions (a few minutes).
         #[arg(long)]
@@ -56,7 +56,7 @@ enum Command {
     },
     /// Run the benchmarks; write validation/BENCH.md.
     Bench {
-        /// Benchmark names (soil) or `all`.
+        /// Benchmark names (soil, fos) or `all`.
         names: Vec<String>,
     },
     /// Validate a case file and build its particles; print counts; no run.
