@@ -1,14 +1,15 @@
 //! geosph: large-deformation geomechanics with smoothed particle hydrodynamics.
 //!
 //! Data flow of one run: case file → [`scene`] (validated) → [`particles`] (structs of arrays) →
-//! [`neighbours`] (cell grid, neighbour lists) → per-phase physics ([`soil`], with walls from
-//! [`boundary`]) → [`integrate`] (time step, stage order) → [`output`] (VTU/PVD, probes,
+//! [`neighbours`] (cell grid, neighbour lists) → per-phase physics ([`soil`]; [`fluid`], incompressible SPH
+//! water; walls from [`boundary`]) → [`integrate`] (time step, stage order) → [`output`] (VTU/PVD, probes,
 //! summary). [`run`] drives a case from start to end.
 //!
 //! Sign convention: stress tension positive (Bui et al. 2008); SI units throughout.
 
 pub mod bench;
 pub mod boundary;
+pub mod fluid;
 pub mod integrate;
 pub mod kernel;
 pub mod linsolve;

@@ -58,6 +58,11 @@ pub struct Summary {
     /// The soil stage split as the benchmark reports it.
     pub soil_stage_detail_s: StageTimers,
     pub pressure_solve: PressureSolve,
+    /// The fluid stage split (neighbours, predictor, PPE assembly, solve, corrector); absent
+    /// without water.
+    pub fluid_stage_detail_s: Option<crate::fluid::FluidTimers>,
+    /// Largest |ρ/ρ0 − 1| of interior water particles over the run (kernel-summed density).
+    pub water_density_error_max: f64,
     #[serde(rename = "kinetic_energy_final_J")]
     pub kinetic_energy_final: f64,
     pub max_displacement_m: f64,
@@ -98,6 +103,8 @@ fn summarise(
     wall: f64,
 ) -> Summary {
     let t = sim.timers;
+    let fluid = sim.fluid_stage.as_ref();
+    let fluid_time = fluid.map_or(0.0, |f| f.timers.total());
     Summary {
         case: sim.scene.name.clone(),
         title: sim.scene.case.title.clone(),
@@ -106,7 +113,7 @@ fn summarise(
         message,
         particles: ParticleCounts {
             soil: sim.soil.len(),
-            water: 0,
+            water: sim.water.len(),
             wall: sim.walls.len(),
         },
         steps: sim.steps,
@@ -121,13 +128,19 @@ fn summarise(
         stage_wall_time_s: StageWallTime {
             neighbours: t.neighbours,
             soil: t.soil_strain_stress + t.soil_momentum + t.integrate,
-            fluid: 0.0,
+            fluid: fluid_time,
             coupling: 0.0,
             output: t.output,
         },
         soil_stage_detail_s: t,
-        pressure_solve: PressureSolve::default(),
-        kinetic_energy_final: sim.kinetic_energy(),
+        pressure_solve: fluid.map_or_else(PressureSolve::default, |f| PressureSolve {
+            solves: f.stats.solves,
+            cg_iterations_mean: f.stats.mean_iterations(),
+            cg_iterations_max: f.stats.iterations_max,
+        }),
+        fluid_stage_detail_s: fluid.map(|f| f.timers),
+        water_density_error_max: fluid.map_or(0.0, |f| f.max_density_error),
+        kinetic_energy_final: sim.kinetic_energy() + sim.water_kinetic_energy(),
         max_displacement_m: sim.max_displacement(),
         max_plastic_strain: sim.soil.plastic_strain.iter().copied().fold(0.0, f64::max),
         initial_state: sim.ramp,
@@ -155,6 +168,11 @@ impl Frames {
             let file = format!("frames/soil_{n:05}.vtu");
             vtk::write_soil(&self.dir.join(&file), &sim.soil)?;
             self.series.add(sim.time, 0, "soil", &file);
+        }
+        if !sim.water.is_empty() {
+            let file = format!("frames/water_{n:05}.vtu");
+            vtk::write_water(&self.dir.join(&file), &sim.water)?;
+            self.series.add(sim.time, 2, "water", &file);
         }
         if !sim.walls.is_empty() {
             let file = format!("frames/wall_{n:05}.vtu");
@@ -192,8 +210,9 @@ pub fn run_with(
     let name = sim.scene.name.clone();
     let mut progress = Progress::new(&name, opts.quiet);
     progress.println(&format!(
-        "{name}: {} soil, {} wall particles; output in {}",
+        "{name}: {} soil, {} water, {} wall particles; output in {}",
         sim.soil.len(),
+        sim.water.len(),
         sim.walls.len(),
         dir.display()
     ));
@@ -215,7 +234,8 @@ pub fn run_with(
         series: Series::new(dir.join(format!("{name}.pvd"))),
         count: 0,
     };
-    let mut probes = ProbeWriters::create(&dir.join("probes"), &case.probe);
+    let mut probes =
+        ProbeWriters::create(&dir.join("probes"), &case.probe, |set| case.front_set(set));
     let dx = sim.spacing();
     if breakdown.is_none() {
         let mut next_frame = 0.0;
@@ -235,7 +255,7 @@ pub fn run_with(
             }
             if sim.time >= next_probe - 1e-12 * end {
                 if let Ok(p) = probes.as_mut() {
-                    if let Err(e) = p.sample(sim.time, &sim.soil, &sim.kernel, dx) {
+                    if let Err(e) = p.sample(sim.time, &sim.soil, &sim.water, &sim.kernel, dx) {
                         io_error = Some(e);
                         break;
                     }

@@ -1,15 +1,19 @@
 //! The simulation: particle sets, the stages a scene needs, and one explicit `step()` with a fixed
 //! order — neighbours → soil velocity gradient → stress update → wall stress → momentum →
-//! symplectic-Euler (leapfrog) update v ← v + a dt, x ← x + v dt, ρ ← ρ + dρ/dt dt.
+//! symplectic-Euler (leapfrog) update v ← v + a dt, x ← x + v dt, ρ ← ρ + dρ/dt dt; then the
+//! water's projection step (`fluid`: predictor → pressure Poisson equation → corrector → shift).
+//! Water and soil do not act on each other yet (coupling is a later stage); while the soil
+//! settles under a gravity ramp the water waits.
 
 mod initial_stress;
 
 pub use initial_stress::RampReport;
 
 use crate::boundary;
+use crate::fluid::{FluidError, FluidStage};
 use crate::kernel::Kernel;
 use crate::neighbours::{CellGrid, NeighbourList};
-use crate::particles::{build_soil, build_walls, SoilSet, WallSet};
+use crate::particles::{build_soil, build_walls, build_water, FluidSet, SoilSet, WallSet};
 use crate::scene::{CaseError, Scene};
 use crate::soil::{MaterialModel, SoilNeighbours, SoilNumerics, SoilStage};
 use nalgebra::Vector2;
@@ -34,8 +38,17 @@ pub struct StageTimers {
 /// Why a run stopped before its end time.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Breakdown {
-    NotFinite { step: u64 },
-    ParticlesLost { count: usize },
+    NotFinite {
+        step: u64,
+    },
+    ParticlesLost {
+        count: usize,
+    },
+    /// The water's pressure system could not be built or factored.
+    PressureSolve {
+        step: u64,
+        message: String,
+    },
 }
 
 impl Breakdown {
@@ -43,6 +56,7 @@ impl Breakdown {
         match self {
             Breakdown::NotFinite { .. } => "nan",
             Breakdown::ParticlesLost { .. } => "particles_lost",
+            Breakdown::PressureSolve { .. } => "pressure_solve",
         }
     }
 }
@@ -56,6 +70,9 @@ impl std::fmt::Display for Breakdown {
             Breakdown::ParticlesLost { count } => {
                 write!(f, "{count} particles left the domain")
             }
+            Breakdown::PressureSolve { step, message } => {
+                write!(f, "step {step}: {message}")
+            }
         }
     }
 }
@@ -66,6 +83,9 @@ pub struct Simulation {
     pub soil: SoilSet<2>,
     /// Present only when the scene has soil.
     pub soil_stage: Option<SoilStage<2>>,
+    pub water: FluidSet<2>,
+    /// Present only when the scene has water.
+    pub fluid_stage: Option<FluidStage>,
     pub walls: WallSet<2>,
     pub gravity: Vector2<f64>,
     pub time: f64,
@@ -92,6 +112,7 @@ impl Simulation {
     /// outside the yield surface). The gravity ramp is run separately by `settle_under_gravity`.
     pub fn new(scene: Scene) -> Result<Simulation, CaseError> {
         let (soil, mut taken) = build_soil(&scene);
+        let water = build_water(&scene, &mut taken);
         let walls = build_walls(&scene, &mut taken);
         let n = &scene.case.numerics;
         let kernel = Kernel::<2>::new(n.kernel, scene.smoothing_length());
@@ -116,14 +137,25 @@ impl Simulation {
             );
             SoilStage::new(materials, numerics, soil.len())
         });
+        let fluid_stage = (!water.is_empty()).then(|| {
+            FluidStage::new(
+                &scene.case.water_material,
+                &n.fluid,
+                kernel,
+                dx,
+                walls.len(),
+            )
+        });
         let g = &scene.case.physics.gravity;
-        let domain = domain_box(&soil, &walls, dx);
+        let domain = domain_box(&soil, &water, &walls, dx);
         let mut sim = Simulation {
             gravity: Vector2::new(g[0], g[1]),
             scene,
             kernel,
             soil,
             soil_stage,
+            water,
+            fluid_stage,
             walls,
             time: 0.0,
             steps: 0,
@@ -148,7 +180,8 @@ impl Simulation {
         self.scene.spacing()
     }
 
-    /// The stable time step: dt = CFL h/(c + |v|_max) and 0.25 √(h/|a|_max).
+    /// The stable time step: dt = CFL h/(c + |v|_max) and 0.25 √(h/|a|_max) for the soil, and the
+    /// fluid stage's own limit (flow speed, acceleration, viscosity; no sound speed).
     pub fn stable_dt(&self) -> f64 {
         let h = self.kernel.h;
         let cfl = self.scene.case.time.cfl;
@@ -162,9 +195,14 @@ impl Simulation {
                 .fold(0.0, f64::max);
             dt = dt.min(cfl * h / (stage.max_wave_speed() + vmax));
         }
-        let a = self.max_acceleration.max(self.gravity.norm());
-        if a > 0.0 {
-            dt = dt.min(0.25 * (h / a).sqrt());
+        if self.soil_stage.is_some() || self.fluid_stage.is_none() {
+            let a = self.max_acceleration.max(self.gravity.norm());
+            if a > 0.0 {
+                dt = dt.min(0.25 * (h / a).sqrt());
+            }
+        }
+        if let Some(fluid) = &self.fluid_stage {
+            dt = dt.min(fluid.stable_dt(&self.water, cfl, self.gravity.norm()));
         }
         dt
     }
@@ -218,11 +256,39 @@ impl Simulation {
         let stable = self.stable_dt();
         // a step shortened to land on an output time does not count as the stable step
         let dt = stable.min((t_stop - self.time).max(1e-300));
-        if self.soil_stage.is_none() {
+        if self.soil_stage.is_none() && self.fluid_stage.is_none() {
             self.time += dt;
             self.steps += 1;
             return Ok(dt);
         }
+        if self.soil_stage.is_some() {
+            self.soil_step(dt);
+        }
+        if let Some(fluid) = self.fluid_stage.as_mut() {
+            if self.damping == 0.0 {
+                let g = self.gravity * self.gravity_scale;
+                fluid.step(&mut self.water, &self.walls, &g, dt).map_err(
+                    |FluidError::Solver(e)| Breakdown::PressureSolve {
+                        step: self.steps,
+                        message: e.to_string(),
+                    },
+                )?;
+            }
+        }
+        let t0 = Instant::now();
+        self.time += dt;
+        self.steps += 1;
+        if dt == stable {
+            self.dt_min = self.dt_min.min(dt);
+        }
+        self.dt_max = self.dt_max.max(dt);
+        let check = self.check_state();
+        self.timers.integrate += t0.elapsed().as_secs_f64();
+        check.map(|_| dt)
+    }
+
+    /// The soil's part of a step: neighbours, stress, momentum and the leapfrog update.
+    fn soil_step(&mut self, dt: f64) {
         let t0 = Instant::now();
         self.find_neighbours();
         let stage = self.soil_stage.as_mut().expect("checked above");
@@ -259,29 +325,24 @@ impl Simulation {
             amax = amax.max(stage.acceleration[i].norm());
         }
         self.max_acceleration = amax;
-        self.time += dt;
-        self.steps += 1;
-        if dt == stable {
-            self.dt_min = self.dt_min.min(dt);
-        }
-        self.dt_max = self.dt_max.max(dt);
-        let check = self.check_state();
         let t4 = Instant::now();
         self.timers.neighbours += (t1 - t0).as_secs_f64();
         self.timers.soil_strain_stress += (t2 - t1).as_secs_f64();
         self.timers.soil_momentum += (t3 - t2).as_secs_f64();
         self.timers.integrate += (t4 - t3).as_secs_f64();
-        check.map(|_| dt)
     }
 
     fn check_state(&self) -> Result<(), Breakdown> {
         let s = &self.soil;
+        let w = &self.water;
         let finite = s
             .position
             .iter()
             .zip(&s.velocity)
+            .chain(w.position.iter().zip(&w.velocity))
             .all(|(x, v)| x.iter().chain(v.iter()).all(|c| c.is_finite()))
-            && s.stress.iter().all(|m| m.iter().all(|c| c.is_finite()));
+            && s.stress.iter().all(|m| m.iter().all(|c| c.is_finite()))
+            && w.pressure.iter().all(|p| p.is_finite());
         if !finite || !self.max_acceleration.is_finite() {
             return Err(Breakdown::NotFinite { step: self.steps });
         }
@@ -289,6 +350,7 @@ impl Simulation {
         let lost = s
             .position
             .iter()
+            .chain(&w.position)
             .filter(|x| x.x < lo.x || x.y < lo.y || x.x > hi.x || x.y > hi.y)
             .count();
         if lost > 0 {
@@ -307,6 +369,16 @@ impl Simulation {
             .sum()
     }
 
+    /// Total kinetic energy of the water (J per metre of thickness).
+    pub fn water_kinetic_energy(&self) -> f64 {
+        self.water
+            .mass
+            .iter()
+            .zip(&self.water.velocity)
+            .map(|(m, v)| 0.5 * m * v.norm_squared())
+            .sum()
+    }
+
     pub fn max_displacement(&self) -> f64 {
         self.soil
             .position
@@ -320,10 +392,20 @@ impl Simulation {
 /// The region particles may occupy: the bounding box of all particles, widened by its own size
 /// sideways and upwards; below, two spacings under the lowest wall row (a particle there has
 /// gone through the floor), or the box's height when there are no walls.
-fn domain_box(soil: &SoilSet<2>, walls: &WallSet<2>, dx: f64) -> (Vector2<f64>, Vector2<f64>) {
+fn domain_box(
+    soil: &SoilSet<2>,
+    water: &FluidSet<2>,
+    walls: &WallSet<2>,
+    dx: f64,
+) -> (Vector2<f64>, Vector2<f64>) {
     let mut lo = Vector2::repeat(f64::INFINITY);
     let mut hi = Vector2::repeat(f64::NEG_INFINITY);
-    for x in soil.position.iter().chain(&walls.position) {
+    for x in soil
+        .position
+        .iter()
+        .chain(&water.position)
+        .chain(&walls.position)
+    {
         lo = lo.inf(x);
         hi = hi.sup(x);
     }

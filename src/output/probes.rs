@@ -3,8 +3,8 @@
 use super::soil_scalar;
 use crate::kernel::Kernel;
 use crate::neighbours::CellGrid;
-use crate::particles::SoilSet;
-use crate::scene::ProbeSpec;
+use crate::particles::{FluidSet, SoilSet};
+use crate::scene::{ProbeSet, ProbeSpec};
 use nalgebra::Vector2;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -50,15 +50,76 @@ pub fn shepard(soil: &SoilSet<2>, field: &str, point: &Vector2<f64>, kernel: &Ke
     }
 }
 
+/// Shepard interpolation of the water pressure at a point: Σ p_j V_j W / Σ V_j W with
+/// V_j = m_j/ρ_j (NaN if no water is near), so a point on a wall face is not halved by the
+/// missing half of the kernel support.
+pub fn water_pressure(water: &FluidSet<2>, point: &Vector2<f64>, kernel: &Kernel<2>) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in 0..water.len() {
+        let r = (water.position[i] - point).norm();
+        if r < kernel.support() {
+            let vw = water.mass[i] / water.density[i] * kernel.w(r);
+            num += vw * water.pressure[i];
+            den += vw;
+        }
+    }
+    if den > 0.0 {
+        num / den
+    } else {
+        f64::NAN
+    }
+}
+
+/// Top of the water in the band x_min ≤ x ≤ x_max: the highest particle centre with at least 3
+/// neighbours within 1.5 spacings (neighbours from the whole set), plus half a spacing (NaN if
+/// the band holds no such particle).
+pub fn column_height(points: &[Vector2<f64>], x_min: f64, x_max: f64, dx: f64) -> f64 {
+    let radius = 1.5 * dx;
+    let grid = CellGrid::new(points, radius);
+    let mut best = f64::NEG_INFINITY;
+    for x in points {
+        if x.x < x_min || x.x > x_max || x.y <= best {
+            continue;
+        }
+        let mut count = 0;
+        grid.for_each_within(points, x, radius, |_| count += 1);
+        if count > 3 {
+            best = x.y;
+        }
+    }
+    if best.is_finite() {
+        best + 0.5 * dx
+    } else {
+        f64::NAN
+    }
+}
+
 /// Open probe files of a run.
 pub struct ProbeWriters {
     probes: Vec<(ProbeSpec, BufWriter<File>)>,
+    /// The particle set each `front` probe follows (resolved from the case).
+    sets: Vec<ProbeSet>,
 }
 
 impl ProbeWriters {
-    pub fn create(dir: &Path, specs: &[ProbeSpec]) -> Result<Self, String> {
+    /// `front_set` resolves the set a `front` probe without `set` follows.
+    pub fn create(
+        dir: &Path,
+        specs: &[ProbeSpec],
+        front_set: impl Fn(Option<ProbeSet>) -> ProbeSet,
+    ) -> Result<Self, String> {
+        let sets = specs
+            .iter()
+            .map(|s| match s {
+                ProbeSpec::Front { set, .. } => front_set(*set),
+                _ => ProbeSet::Water,
+            })
+            .collect();
         if specs.is_empty() {
-            return Ok(ProbeWriters { probes: vec![] });
+            return Ok(ProbeWriters {
+                probes: vec![],
+                sets,
+            });
         }
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
@@ -72,11 +133,13 @@ impl ProbeWriters {
             let column = match spec {
                 ProbeSpec::Front { .. } => "x",
                 ProbeSpec::FieldAt { field, .. } => field,
+                ProbeSpec::PointPressure { .. } => "p",
+                ProbeSpec::ColumnHeight { .. } => "h",
             };
             writeln!(w, "t,{column}").map_err(|e| e.to_string())?;
             probes.push((spec.clone(), w));
         }
-        Ok(ProbeWriters { probes })
+        Ok(ProbeWriters { probes, sets })
     }
 
     /// Samples every probe at time `t`.
@@ -84,18 +147,28 @@ impl ProbeWriters {
         &mut self,
         t: f64,
         soil: &SoilSet<2>,
+        water: &FluidSet<2>,
         kernel: &Kernel<2>,
         dx: f64,
     ) -> Result<(), String> {
-        for (spec, w) in &mut self.probes {
+        for ((spec, w), set) in self.probes.iter_mut().zip(&self.sets) {
             let value = match spec {
                 ProbeSpec::Front { direction, .. } => front(
-                    &soil.position,
+                    match set {
+                        ProbeSet::Soil => &soil.position,
+                        ProbeSet::Water => &water.position,
+                    },
                     &Vector2::new(direction[0], direction[1]),
                     dx,
                 ),
                 ProbeSpec::FieldAt { field, point, .. } => {
                     shepard(soil, field, &Vector2::new(point[0], point[1]), kernel)
+                }
+                ProbeSpec::PointPressure { point, .. } => {
+                    water_pressure(water, &Vector2::new(point[0], point[1]), kernel)
+                }
+                ProbeSpec::ColumnHeight { x_min, x_max, .. } => {
+                    column_height(&water.position, *x_min, *x_max, dx)
                 }
             };
             writeln!(w, "{t:.6e},{value:.9e}").map_err(|e| e.to_string())?;

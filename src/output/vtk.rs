@@ -3,7 +3,7 @@
 //! ParaView opens as an animation (hand-written: vtkio has no PVD support).
 
 use super::soil_scalar;
-use crate::particles::{SoilSet, WallSet};
+use crate::particles::{FluidSet, SoilSet, WallSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use vtkio::model::*;
@@ -91,6 +91,32 @@ pub fn write_soil(path: &Path, soil: &SoilSet<2>) -> Result<(), String> {
         },
     };
     write_vtu(path, "soil", piece)
+}
+
+/// Writes the water set: velocity, pressure, density, free_surface (0/1), id.
+pub fn write_water(path: &Path, water: &FluidSet<2>) -> Result<(), String> {
+    let n = water.len();
+    let piece = UnstructuredGridPiece {
+        points: points(water.position.iter().map(|x| [x.x, x.y])),
+        cells: vertex_cells(n),
+        data: Attributes {
+            point: vec![
+                vector("velocity", water.velocity.iter().map(|v| [v.x, v.y])),
+                scalar("pressure", water.pressure.clone()),
+                scalar("density", water.density.clone()),
+                Attribute::scalars("free_surface", 1).with_data(
+                    water
+                        .free_surface
+                        .iter()
+                        .map(|&f| u8::from(f))
+                        .collect::<Vec<u8>>(),
+                ),
+                Attribute::scalars("id", 1).with_data(water.id.clone()),
+            ],
+            cell: vec![],
+        },
+    };
+    write_vtu(path, "water", piece)
 }
 
 /// Writes the wall set (position, extrapolated stress, normal, id).

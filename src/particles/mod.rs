@@ -36,6 +36,33 @@ impl<const D: usize> SoilSet<D> {
     }
 }
 
+/// Water particles (incompressible SPH, `fluid`).
+#[derive(Clone, Debug, Default)]
+pub struct FluidSet<const D: usize> {
+    pub position: Vec<SVector<f64, D>>,
+    pub velocity: Vec<SVector<f64, D>>,
+    /// Kernel-summed density Σ_j m_j W_ij over water and wall neighbours, normalised so that a
+    /// particle with full support on the initial lattice reads ρ0 (a diagnostic of compression and
+    /// the density-invariance source term; the momentum and pressure equations use ρ0).
+    pub density: Vec<f64>,
+    pub mass: Vec<f64>,
+    /// Pressure (Pa), positive in compression; 0 on the free surface.
+    pub pressure: Vec<f64>,
+    /// Whether the particle was on the free surface (p = 0 imposed) in the last pressure solve.
+    pub free_surface: Vec<bool>,
+    pub id: Vec<u32>,
+}
+
+impl<const D: usize> FluidSet<D> {
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+}
+
 /// Fixed wall particles. Each knows its wall face: the unit normal into the domain and its own
 /// distance behind the face (for Morris et al. 1997 velocity extrapolation).
 #[derive(Clone, Debug, Default)]
@@ -103,6 +130,29 @@ pub fn build_soil(scene: &Scene) -> (SoilSet<2>, HashSet<(i64, i64)>) {
         }
     }
     (soil, taken)
+}
+
+/// Lays the water bodies on the lattice (cells already holding soil or earlier water are skipped)
+/// with density ρ0, mass ρ0 dx² (per unit thickness), at rest and at zero pressure.
+pub fn build_water(scene: &Scene, taken: &mut HashSet<(i64, i64)>) -> FluidSet<2> {
+    let dx = scene.spacing();
+    let rho0 = scene.case.water_material.density;
+    let mut water = FluidSet::<2>::default();
+    for body in &scene.case.water {
+        for (i, j) in LatticePolygon::new(&body.outline(), dx).cells() {
+            if !taken.insert((i, j)) {
+                continue;
+            }
+            water.id.push(water.position.len() as u32);
+            water.position.push(vec2(cell_centre(i, j, dx)));
+            water.velocity.push(SVector::zeros());
+            water.density.push(rho0);
+            water.mass.push(rho0 * dx * dx);
+            water.pressure.push(0.0);
+            water.free_surface.push(false);
+        }
+    }
+    water
 }
 
 /// Builds the wall particles: boxes on the lattice (cells already holding soil or an earlier

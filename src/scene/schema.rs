@@ -21,6 +21,13 @@ pub struct CaseFile {
     pub material: Vec<MaterialSpec>,
     #[serde(default)]
     pub soil: Vec<BodySpec>,
+    /// Water bodies (`[[water]]`), filled on the lattice after the soil bodies.
+    #[serde(default)]
+    pub water: Vec<WaterBodySpec>,
+    /// The water's material (`[water_material]`; TOML cannot hold both a table `[water]` and the
+    /// array of tables `[[water]]`, hence the separate name).
+    #[serde(default)]
+    pub water_material: WaterMaterial,
     #[serde(default)]
     pub wall: Vec<WallSpec>,
     #[serde(default)]
@@ -83,6 +90,129 @@ pub struct NumericsSection {
     pub artificial_viscosity: ArtificialViscosity,
     #[serde(default)]
     pub artificial_stress: ArtificialStress,
+    /// Incompressible SPH options of the water phase (`[numerics.fluid]`).
+    #[serde(default)]
+    pub fluid: FluidNumerics,
+}
+
+/// Water: a Newtonian incompressible fluid.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaterMaterial {
+    /// Rest density ρ0 (kg/m³).
+    #[serde(default = "default_water_density")]
+    pub density: f64,
+    /// Kinematic viscosity ν (m²/s).
+    #[serde(default = "default_water_viscosity")]
+    pub kinematic_viscosity: f64,
+}
+
+impl Default for WaterMaterial {
+    fn default() -> Self {
+        WaterMaterial {
+            density: default_water_density(),
+            kinematic_viscosity: default_water_viscosity(),
+        }
+    }
+}
+
+fn default_water_density() -> f64 {
+    1000.0
+}
+fn default_water_viscosity() -> f64 {
+    1e-6
+}
+
+/// The right-hand side of the pressure Poisson equation ∇·(∇p/ρ) = s (see `fluid::shao_lo2003_ppe`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PpeSource {
+    /// s = ∇·v*/Δt (Cummins & Rudman 1999; Lind et al. 2012).
+    #[default]
+    VelocityDivergence,
+    /// s = (ρ0 − ρ*)/(ρ0 Δt²) (Shao & Lo 2003), ρ* the kernel-summed density after the predictor.
+    DensityInvariance,
+    /// s = ∇·v*/Δt + γ (ρ0 − ρ)/(ρ0 Δt²), γ = `blend_weight`.
+    Blend,
+}
+
+/// Which solver the pressure Poisson equation uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PpeSolver {
+    /// Conjugate gradients preconditioned by incomplete Cholesky IC(0).
+    #[default]
+    Ic0,
+    /// Conjugate gradients preconditioned by the diagonal.
+    Jacobi,
+    /// faer's sparse Cholesky factorisation (exact; slow, for checks).
+    Direct,
+}
+
+/// Options of the incompressible SPH water phase.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidNumerics {
+    #[serde(default)]
+    pub ppe_source: PpeSource,
+    /// γ of the `blend` source term (0 = velocity divergence, 1 = density invariance).
+    #[serde(default = "default_blend_weight")]
+    pub blend_weight: f64,
+    /// A water particle is on the free surface when its position divergence ∇·r (2 inside the
+    /// fluid in 2D) is below this value (Lee et al. 2008; Lind et al. 2012).
+    #[serde(default = "default_free_surface_threshold")]
+    pub free_surface_threshold: f64,
+    /// CG stops when ‖b − A p‖ ≤ tolerance ‖b‖.
+    #[serde(default = "default_cg_tolerance")]
+    pub cg_tolerance: f64,
+    #[serde(default = "default_cg_max_iterations")]
+    pub cg_max_iterations: usize,
+    #[serde(default)]
+    pub preconditioner: PpeSolver,
+    /// Start CG from the previous step's pressure.
+    #[serde(default = "default_true")]
+    pub warm_start: bool,
+    /// Particle shifting (Lind et al. 2012) after every step.
+    #[serde(default = "default_true")]
+    pub shifting: bool,
+    /// A of the shifting coefficient D = A h |v| Δt (Skillen et al. 2013).
+    #[serde(default = "default_shifting_coefficient")]
+    pub shifting_coefficient: f64,
+}
+
+impl Default for FluidNumerics {
+    fn default() -> Self {
+        FluidNumerics {
+            ppe_source: PpeSource::default(),
+            blend_weight: default_blend_weight(),
+            free_surface_threshold: default_free_surface_threshold(),
+            cg_tolerance: default_cg_tolerance(),
+            cg_max_iterations: default_cg_max_iterations(),
+            preconditioner: PpeSolver::default(),
+            warm_start: true,
+            shifting: true,
+            shifting_coefficient: default_shifting_coefficient(),
+        }
+    }
+}
+
+fn default_blend_weight() -> f64 {
+    0.1
+}
+fn default_free_surface_threshold() -> f64 {
+    1.5
+}
+fn default_cg_tolerance() -> f64 {
+    1e-6
+}
+fn default_cg_max_iterations() -> usize {
+    1000
+}
+fn default_true() -> bool {
+    true
+}
+fn default_shifting_coefficient() -> f64 {
+    2.0
 }
 
 fn default_kernel() -> KernelKind {
@@ -255,6 +385,30 @@ impl BodySpec {
     }
 }
 
+/// A water body: a shape filled with water particles. Lattice cells already claimed by soil or
+/// an earlier water body are skipped.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
+pub enum WaterBodySpec {
+    Rectangle { min: [f64; 2], max: [f64; 2] },
+    Polygon { vertices: Vec<[f64; 2]> },
+}
+
+impl WaterBodySpec {
+    /// The body's outline as a polygon (counter-clockwise for rectangles).
+    pub fn outline(&self) -> Vec<[f64; 2]> {
+        match self {
+            WaterBodySpec::Rectangle { min, max } => vec![
+                [min[0], min[1]],
+                [max[0], min[1]],
+                [max[0], max[1]],
+                [min[0], max[1]],
+            ],
+            WaterBodySpec::Polygon { vertices } => vertices.clone(),
+        }
+    }
+}
+
 /// Boundary condition that wall particles impose on the soil's velocity.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -292,8 +446,23 @@ pub enum WallSpec {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ProbeSpec {
-    /// The furthest soil extent along `direction` (columns t,x).
-    Front { name: String, direction: [f64; 2] },
+    /// The furthest extent of a particle set along `direction` (columns t,x). `set` defaults to
+    /// water when the scene has water and no soil, to soil otherwise.
+    Front {
+        name: String,
+        direction: [f64; 2],
+        #[serde(default)]
+        set: Option<ProbeSet>,
+    },
+    /// Water pressure at `point`, Shepard-normalised over water particles (columns t,p).
+    PointPressure { name: String, point: [f64; 2] },
+    /// Top of the water within x_min ≤ x ≤ x_max: the highest particle centre with at least 3
+    /// neighbours within 1.5 spacings, plus half a spacing (columns t,h; h is the y coordinate).
+    ColumnHeight {
+        name: String,
+        x_min: f64,
+        x_max: f64,
+    },
     /// A point field, Shepard-interpolated over soil particles at `point` (columns t,<field>).
     FieldAt {
         name: String,
@@ -305,7 +474,29 @@ pub enum ProbeSpec {
 impl ProbeSpec {
     pub fn name(&self) -> &str {
         match self {
-            ProbeSpec::Front { name, .. } | ProbeSpec::FieldAt { name, .. } => name,
+            ProbeSpec::Front { name, .. }
+            | ProbeSpec::FieldAt { name, .. }
+            | ProbeSpec::PointPressure { name, .. }
+            | ProbeSpec::ColumnHeight { name, .. } => name,
         }
+    }
+}
+
+/// The particle set a probe looks at.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProbeSet {
+    Water,
+    Soil,
+}
+
+impl CaseFile {
+    /// The set a `front` probe follows: as given, else water for a scene with water and no soil.
+    pub fn front_set(&self, set: Option<ProbeSet>) -> ProbeSet {
+        set.unwrap_or(if self.soil.is_empty() && !self.water.is_empty() {
+            ProbeSet::Water
+        } else {
+            ProbeSet::Soil
+        })
     }
 }

@@ -1,7 +1,10 @@
 //! Range checks on a deserialised case. Each failure returns (key, reason).
 
 use super::lattice::LatticePolygon;
-use super::{BodySpec, InitialStress, MaterialSpec, ProbeSpec, Scene, WallSpec};
+use super::{
+    BodySpec, InitialStress, MaterialSpec, PpeSource, ProbeSet, ProbeSpec, Scene, WallSpec,
+    WaterBodySpec,
+};
 
 type Check = Result<(), (String, String)>;
 
@@ -81,6 +84,7 @@ pub(super) fn check(scene: &Scene) -> Check {
     }
     check_materials(scene)?;
     check_bodies(scene)?;
+    check_water(scene)?;
     check_walls(scene)?;
     check_initial_stress(scene)?;
     check_probes(scene)
@@ -183,6 +187,79 @@ fn check_bodies(scene: &Scene) -> Check {
     Ok(())
 }
 
+fn check_shape(key: &dyn Fn(&str) -> String, outline: &[[f64; 2]], dx: f64) -> Check {
+    if outline.iter().flatten().any(|v| !v.is_finite()) {
+        return fail(key("shape"), "coordinates must be finite");
+    }
+    if LatticePolygon::new(outline, dx).cells().is_empty() {
+        return fail(
+            key("shape"),
+            format!("holds no lattice cell centre at spacing {dx} m"),
+        );
+    }
+    Ok(())
+}
+
+fn check_water(scene: &Scene) -> Check {
+    let dx = scene.spacing();
+    for (i, b) in scene.case.water.iter().enumerate() {
+        let key = |k: &str| format!("water.{i}.{k}");
+        match b {
+            WaterBodySpec::Rectangle { min, max } => {
+                if !(min[0] < max[0] && min[1] < max[1]) {
+                    return fail(key("max"), "a rectangle needs min < max in x and y");
+                }
+            }
+            WaterBodySpec::Polygon { vertices } => {
+                if vertices.len() < 3 {
+                    return fail(key("vertices"), "a polygon needs at least 3 vertices");
+                }
+                if LatticePolygon::new(vertices, dx).doubled_area() == 0 {
+                    return fail(key("vertices"), "the polygon has zero area");
+                }
+            }
+        }
+        check_shape(&key, &b.outline(), dx)?;
+    }
+    let m = &scene.case.water_material;
+    positive("water_material.density", m.density)?;
+    if !(m.kinematic_viscosity.is_finite() && m.kinematic_viscosity >= 0.0) {
+        return fail(
+            "water_material.kinematic_viscosity",
+            format!("must be ≥ 0 m²/s, got {}", m.kinematic_viscosity),
+        );
+    }
+    let f = &scene.case.numerics.fluid;
+    if f.ppe_source == PpeSource::Blend {
+        within("numerics.fluid.blend_weight", f.blend_weight, 0.0, 1.0)?;
+    }
+    if !(f.free_surface_threshold > 0.0 && f.free_surface_threshold < 2.0) {
+        return fail(
+            "numerics.fluid.free_surface_threshold",
+            format!(
+                "must lie in (0, 2): ∇·r is 2 inside the fluid (1.5 recommended), got {}",
+                f.free_surface_threshold
+            ),
+        );
+    }
+    if !(f.cg_tolerance > 0.0 && f.cg_tolerance < 1.0) {
+        return fail(
+            "numerics.fluid.cg_tolerance",
+            format!("must lie in (0, 1), got {}", f.cg_tolerance),
+        );
+    }
+    if f.cg_max_iterations == 0 {
+        return fail("numerics.fluid.cg_max_iterations", "must be at least 1");
+    }
+    within(
+        "numerics.fluid.shifting_coefficient",
+        f.shifting_coefficient,
+        0.0,
+        10.0,
+    )?;
+    Ok(())
+}
+
 fn check_walls(scene: &Scene) -> Check {
     for (i, w) in scene.case.wall.iter().enumerate() {
         let key = |k: &str| format!("wall.{i}.{k}");
@@ -259,9 +336,35 @@ fn check_probes(scene: &Scene) -> Check {
             return fail(key("name"), format!("`{}` is used twice", p.name()));
         }
         match p {
-            ProbeSpec::Front { direction, .. } => {
+            ProbeSpec::Front { direction, set, .. } => {
                 if (direction[0].powi(2) + direction[1].powi(2)).sqrt() < 1e-12 {
                     return fail(key("direction"), "must not be zero");
+                }
+                let (label, empty) = match scene.case.front_set(*set) {
+                    ProbeSet::Water => ("water", scene.case.water.is_empty()),
+                    ProbeSet::Soil => ("soil", scene.case.soil.is_empty()),
+                };
+                if empty {
+                    return fail(key("set"), format!("the scene has no {label} to follow"));
+                }
+            }
+            ProbeSpec::PointPressure { point, .. } => {
+                if scene.case.water.is_empty() {
+                    return fail(key("kind"), "a pressure probe needs water in the scene");
+                }
+                if point.iter().any(|v| !v.is_finite()) {
+                    return fail(key("point"), "coordinates must be finite");
+                }
+            }
+            ProbeSpec::ColumnHeight { x_min, x_max, .. } => {
+                if scene.case.water.is_empty() {
+                    return fail(
+                        key("kind"),
+                        "a column-height probe needs water in the scene",
+                    );
+                }
+                if !(x_min.is_finite() && x_max.is_finite() && x_min < x_max) {
+                    return fail(key("x_max"), "the band needs finite x_min < x_max");
                 }
             }
             ProbeSpec::FieldAt { field, .. } => {

@@ -1,0 +1,126 @@
+//! Free-surface detection and the anchoring of every connected body of water.
+//!
+//! Criterion: the SPH position divergence ∇·r_i = −Σ_j V_j x_ij·∇_i W_ij (water and wall
+//! neighbours) is 2 inside a 2D fluid and drops towards 1 at a flat surface; a particle with
+//! ∇·r_i below a threshold (1.5 by default) is on the free surface (Lee et al. 2008, J. Comput.
+//! Phys. 227:8417; Lind et al. 2012, J. Comput. Phys. 231:1499). Unlike a kernel-summed density
+//! test it stays selective when the particles are disordered (ECOSYSTEM.md: a density ratio
+//! of 0.99 flags 41% of jittered particles).
+//!
+//! A connected group of pressure unknowns that touches no node of known pressure makes the
+//! pressure system singular (pressure is then defined up to a constant). Such a group — a drop
+//! that every particle of which looks interior, or water sealed in a full box — gets its
+//! highest particle (against gravity) set to p = 0.
+
+use super::shao_lo2003_ppe::Node;
+use crate::neighbours::NeighbourList;
+
+fn find(parent: &mut [u32], mut a: u32) -> u32 {
+    while parent[a as usize] != a {
+        let up = parent[parent[a as usize] as usize];
+        parent[a as usize] = up;
+        a = up;
+    }
+    a
+}
+
+/// Makes every connected group of `Node::Unknown` nodes touch a fixed node, fixing the highest
+/// water node (largest `elevation`, ties to the lower index) of each group that does not.
+/// `is_water(n)` tells which nodes may be fixed. Returns the number of nodes fixed.
+pub fn anchor_components(
+    nodes: &mut [Node],
+    neighbours: &NeighbourList,
+    elevation: impl Fn(usize) -> f64,
+    is_water: impl Fn(usize) -> bool,
+) -> usize {
+    let mut added = 0;
+    // fixing a cut vertex can split a group: repeat until every group is anchored
+    loop {
+        let n = nodes.len();
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        for i in 0..n {
+            if nodes[i] != Node::Unknown {
+                continue;
+            }
+            for &j in neighbours.of(i) {
+                if nodes[j as usize] == Node::Unknown {
+                    let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j));
+                    if a != b {
+                        parent[a.max(b) as usize] = a.min(b);
+                    }
+                }
+            }
+        }
+        let mut anchored = vec![false; n];
+        let mut best: Vec<Option<usize>> = vec![None; n];
+        for i in 0..n {
+            if nodes[i] != Node::Unknown {
+                continue;
+            }
+            let root = find(&mut parent, i as u32) as usize;
+            if neighbours
+                .of(i)
+                .iter()
+                .any(|&j| matches!(nodes[j as usize], Node::Fixed(_)))
+            {
+                anchored[root] = true;
+            }
+            if is_water(i) && best[root].is_none_or(|b| elevation(i) > elevation(b)) {
+                best[root] = Some(i);
+            }
+        }
+        let mut fixed_now = 0;
+        for root in 0..n {
+            if nodes[root] == Node::Unknown && parent[root] as usize == root && !anchored[root] {
+                if let Some(b) = best[root] {
+                    nodes[b] = Node::Fixed(0.0);
+                    fixed_now += 1;
+                } else {
+                    // a group without water (walls only) cannot carry pressure: leave it out
+                    for i in 0..n {
+                        if nodes[i] == Node::Unknown && find(&mut parent, i as u32) as usize == root
+                        {
+                            nodes[i] = Node::Excluded;
+                        }
+                    }
+                }
+            }
+        }
+        if fixed_now == 0 {
+            return added;
+        }
+        added += fixed_now;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::{Kernel, KernelKind};
+    use crate::neighbours::CellGrid;
+    use nalgebra::Vector2;
+
+    #[test]
+    fn two_sealed_blobs_get_one_anchor_each() {
+        let dx = 0.1;
+        let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);
+        let mut pts = Vec::new();
+        for (x0, n) in [(0.0, 5), (10.0, 4)] {
+            for k in 0..n * n {
+                pts.push(Vector2::new(x0 + (k % n) as f64 * dx, (k / n) as f64 * dx));
+            }
+        }
+        let grid = CellGrid::new(&pts, kernel.support());
+        let nl = NeighbourList::build(&pts, &grid, &pts, kernel.support(), true);
+        let mut nodes = vec![Node::Unknown; pts.len()];
+        let added = anchor_components(&mut nodes, &nl, |i| pts[i].y, |_| true);
+        assert_eq!(added, 2);
+        // the highest row, lowest index among equals
+        assert_eq!(nodes[20], Node::Fixed(0.0));
+        assert_eq!(nodes[25 + 12], Node::Fixed(0.0));
+        assert_eq!(
+            anchor_components(&mut nodes, &nl, |i| pts[i].y, |_| true),
+            0
+        );
+    }
+}

@@ -1,0 +1,60 @@
+//! Particle shifting against the clustering and voids of Lagrangian incompressible SPH, Lind,
+//! Xu, Stansby & Rogers (2012), J. Comput. Phys. 231:1499, "Incompressible smoothed particle
+//! hydrodynamics for free-surface flows: a generalised diffusion-based algorithm".
+//!
+//! Fick's law moves particles down the gradient of the particle concentration C:
+//! δr_i = −D ∇C_i with
+//!
+//! ```text
+//! ∇C_i = Σ_j V_j (1 + R (W_ij / W(dx))^n) ∇_i W_ij,   R = 0.2, n = 4,
+//! ```
+//!
+//! the second term being Lind et al.'s guard against pairing (after Monaghan 2000). We use the
+//! velocity-scaled coefficient D = A h |v_i| Δt of Skillen et al. (2013), Comput. Methods Appl.
+//! Mech. Eng. 265:163 (A = 2 by default), so that water at rest is not shifted, and cap |δr| at
+//! 0.2 dx. On the free surface and next to it (a particle with a free-surface neighbour) only the
+//! component tangential to the surface is kept, n = −∇C/|∇C| (Lind et al. 2012, section 3.3),
+//! so the surface does not diffuse outwards. Velocities are not re-interpolated to the shifted
+//! positions (the shift is a fraction of a spacing per step; Lind et al. report the correction
+//! matters little for the dam break).
+
+use nalgebra::Vector2;
+
+/// Lind et al.'s anti-pairing amplitude R and exponent n.
+pub const PAIRING_R: f64 = 0.2;
+pub const PAIRING_N: i32 = 4;
+/// Largest shift per step, in spacings.
+pub const MAX_SHIFT: f64 = 0.2;
+
+/// The shift δr of one particle from its concentration gradient ∇C, the coefficient
+/// D = A h |v| Δt, and whether only the tangential part is kept.
+pub fn shift(grad_c: &Vector2<f64>, d: f64, surface: bool, dx: f64) -> Vector2<f64> {
+    let mut dr = -grad_c * d;
+    if surface {
+        let g = grad_c.norm();
+        if g > 0.0 {
+            let n = grad_c / g;
+            dr -= n * n.dot(&dr);
+        }
+    }
+    let len = dr.norm();
+    if len > MAX_SHIFT * dx {
+        dr *= MAX_SHIFT * dx / len;
+    }
+    dr
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn surface_shift_is_tangential_and_capped() {
+        let g = Vector2::new(3.0, 4.0);
+        let s = shift(&g, 1e-3, true, 1.0);
+        assert!(s.dot(&g).abs() < 1e-15);
+        let big = shift(&g, 10.0, false, 0.01);
+        assert!((big.norm() - 0.2 * 0.01).abs() < 1e-15);
+        assert!(big.dot(&g) < 0.0, "down the concentration gradient");
+    }
+}

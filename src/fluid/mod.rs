@@ -1,0 +1,547 @@
+//! Water: incompressible SPH (ISPH) by a projection method.
+//!
+//! One step from t^n to t^{n+1} = t^n + Δt (Shao & Lo 2003, Adv. Water Resour. 26:787; Cummins &
+//! Rudman 1999, J. Comput. Phys. 152:584; Lind et al. 2012, J. Comput. Phys. 231:1499):
+//!
+//! 1. neighbours of the water and wall particles at x^n (one cell grid over both);
+//! 2. geometry: kernel-summed density, position divergence ∇·r (free surface, see
+//!    [`free_surface`]) and concentration gradient ∇C (shifting);
+//! 3. predictor v* = v^n + Δt (g + ν ∇²v^n), the laminar viscosity of Morris, Fox & Zhu (1997),
+//!    J. Comput. Phys. 136:214: ν ∇²v_i = Σ_j m_j 2ν/ρ0 F_ij v_ij with F_ij as in
+//!    [`shao_lo2003_ppe`]; at a no-slip wall v_ij is Morris's extrapolated relative velocity
+//!    ([`crate::boundary::relative_velocity`]), a free-slip wall adds no shear;
+//! 4. the pressure Poisson equation ∇·(∇p/ρ0) = s_i, s_i = ∇·v*_i/Δt (+ γ (ρ0 − ρ_i)/(ρ0 Δt²),
+//!    see [`crate::scene::PpeSource`]), with the SPH divergence
+//!    ∇·v*_i = Σ_j V_j (v*_j − v*_i)·∇_i W_ij, assembled as A = −m_i L_ij and solved by IC(0)-CG
+//!    warm-started from the last pressure (or Jacobi-CG, or faer's Cholesky);
+//! 5. corrector v^{n+1} = v* − Δt ∇p/ρ0 with ∇p_i = L_i Σ_j V_j (p_j − p_i) ∇_i W_ij (the
+//!    difference form, with the kernel-gradient correction L_i of Bonet & Lok 1999, Comput.
+//!    Methods Appl. Mech. Eng. 180:97, so a truncated kernel at the surface reads a linear field
+//!    exactly);
+//! 6. x^{n+1} = x^n + Δt v^{n+1}, then Lind et al. (2012) shifting ([`lind2012_shifting`]) from
+//!    ∇C at x^n;
+//! 7. wall guard: a particle found behind the face of a neighbouring wall particle is put back on
+//!    the face and loses its velocity into the wall (a safety net; the wall pressure below
+//!    normally stops the water a fraction of a spacing in front of the face).
+//!
+//! Walls (the soil's `WallSet`, volume dx², mass ρ0 dx²): a wall particle that touches a water
+//! particle inside the fluid is a pressure unknown with its own row of the same weighted graph
+//! Laplacian (so A stays symmetric and an M-matrix); one touching only free-surface water (above
+//! the water line) is held at p = 0; the rest are left out (a homogeneous Neumann condition).
+//! In the divergence a wall particle moves as water at rest would after the predictor,
+//! v*_b = g Δt (its final velocity g Δt − Δt ∇p/ρ0 is zero under hydrostatic pressure), so water
+//! moving into a wall is compressed and its pressure rises; a wall row asks for the hydrostatic
+//! extension of the water pressure, L_b(p) = Σ_j c_bj ρ0 g·x_bj, which the linear hydrostatic
+//! field satisfies exactly on any truncated support — hydrostatic rest is then an exact discrete
+//! solution. In the corrector a water particle i sees a wall particle b at the hydrostatic mirror
+//! of its own pressure, p_i + ρ0 g·(x_b − x_i) (the pairwise form of the wall pressure of Adami,
+//! Hu & Adams 2012, J. Comput. Phys. 231:7057, for a wall at rest): the solved wall pressures are
+//! smoother than the water's (whose free surface is held at p = 0 on the particle centres), and
+//! using them directly pushed the water near the top of a side wall away from it until the tank
+//! went unstable. Pressure on the free surface is zero; every connected body of water keeps at
+//! least one such particle.
+//!
+//! Time step (no sound speed): Δt = min(CFL h/|v|_max, 0.1 √(h/|a|_max), 0.125 h²/ν), with
+//! |a|_max the largest acceleration of the last step (at least |g|). (With 0.25, as the soil
+//! uses, the hydrostatic tank went unstable after 1.5 s.)
+
+pub mod bench;
+pub mod free_surface;
+pub mod lind2012_shifting;
+pub mod shao_lo2003_ppe;
+pub mod validation;
+
+use crate::boundary;
+use crate::kernel::Kernel;
+use crate::linsolve::{cholesky_solve, CgOptions, CgWorkspace, Ic0, LinsolveError, Preconditioner};
+use crate::neighbours::{CellGrid, NeighbourList};
+use crate::particles::{FluidSet, WallSet};
+use crate::scene::{FluidNumerics, PpeSolver, PpeSource, Slip, WaterMaterial};
+use nalgebra::{Matrix2, Vector2};
+use rayon::prelude::*;
+use shao_lo2003_ppe::{pair_factor, Node};
+use std::time::Instant;
+
+/// Δt ≤ ACCELERATION_FACTOR √(h/|a|).
+const ACCELERATION_FACTOR: f64 = 0.1;
+
+/// Pressure-solve statistics of a run.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SolveStats {
+    pub solves: u64,
+    pub iterations_total: u64,
+    pub iterations_max: u64,
+    /// Iterations and true relative residual of the last solve.
+    pub last_iterations: u64,
+    pub last_residual: f64,
+    /// Unknowns of the last solve.
+    pub last_unknowns: usize,
+    /// Solves that stopped at the iteration limit.
+    pub not_converged: u64,
+}
+
+impl SolveStats {
+    pub fn mean_iterations(&self) -> f64 {
+        if self.solves == 0 {
+            0.0
+        } else {
+            self.iterations_total as f64 / self.solves as f64
+        }
+    }
+}
+
+/// Wall-clock seconds in the parts of the fluid stage.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct FluidTimers {
+    pub neighbours: f64,
+    /// Density, free surface, predictor and divergence.
+    pub predict: f64,
+    /// PPE assembly and preconditioner factorisation.
+    pub assemble: f64,
+    /// CG (or direct) solve.
+    pub solve: f64,
+    /// Corrector, positions, shifting, wall guard.
+    pub correct: f64,
+}
+
+impl FluidTimers {
+    pub fn total(&self) -> f64 {
+        self.neighbours + self.predict + self.assemble + self.solve + self.correct
+    }
+
+    /// The pressure Poisson equation's part (assembly and solve).
+    pub fn ppe(&self) -> f64 {
+        self.assemble + self.solve
+    }
+}
+
+/// Why a fluid step failed.
+#[derive(Clone, Debug)]
+pub enum FluidError {
+    Solver(LinsolveError),
+}
+
+impl std::fmt::Display for FluidError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FluidError::Solver(e) => write!(f, "pressure solve failed: {e}"),
+        }
+    }
+}
+
+/// The water phase's stage: options, work arrays and statistics. Exists only when the scene has
+/// water.
+pub struct FluidStage {
+    pub kernel: Kernel<2>,
+    pub spacing: f64,
+    pub rest_density: f64,
+    pub viscosity: f64,
+    pub options: FluidNumerics,
+    /// Σ_j W_ij of a particle with full support on the initial lattice (density normalisation).
+    lattice_sum: f64,
+    /// Pressure of every wall particle (0 where no water is near).
+    pub wall_pressure: Vec<f64>,
+    workspace: CgWorkspace,
+    ic0: Option<Ic0>,
+    pub stats: SolveStats,
+    pub timers: FluidTimers,
+    /// Largest acceleration of the last step.
+    pub max_acceleration: f64,
+    /// Largest |ρ/ρ0 − 1| over interior particles (not on the free surface nor next to it),
+    /// over all steps.
+    pub max_density_error: f64,
+    /// Water particles the wall guard had to put back (over the run).
+    pub wall_guard_hits: u64,
+}
+
+/// Per-particle geometry at the start of a step.
+#[derive(Clone, Copy, Default)]
+struct Geometry {
+    kernel_sum: f64,
+    div_r: f64,
+    grad_c: Vector2<f64>,
+    /// Kernel-gradient correction L_i = (Σ_j V_j x_ji ⊗ ∇_i W_ij)⁻¹ (Bonet & Lok 1999), the
+    /// identity where that matrix is near singular.
+    correction: Matrix2<f64>,
+}
+
+impl FluidStage {
+    pub fn new(
+        material: &WaterMaterial,
+        options: &FluidNumerics,
+        kernel: Kernel<2>,
+        dx: f64,
+        walls: usize,
+    ) -> Self {
+        let reach = (kernel.support() / dx).ceil() as i64;
+        let mut lattice_sum = 0.0;
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                lattice_sum += kernel.w(((i * i + j * j) as f64).sqrt() * dx);
+            }
+        }
+        FluidStage {
+            kernel,
+            spacing: dx,
+            rest_density: material.density,
+            viscosity: material.kinematic_viscosity,
+            options: options.clone(),
+            lattice_sum,
+            wall_pressure: vec![0.0; walls],
+            workspace: CgWorkspace::new(),
+            ic0: None,
+            stats: SolveStats::default(),
+            timers: FluidTimers::default(),
+            max_acceleration: 0.0,
+            max_density_error: 0.0,
+            wall_guard_hits: 0,
+        }
+    }
+
+    /// The fluid's stable time step for CFL number `cfl` (see the module documentation).
+    pub fn stable_dt(&self, water: &FluidSet<2>, cfl: f64, gravity: f64) -> f64 {
+        let h = self.kernel.h;
+        let vmax = water.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let mut dt = f64::INFINITY;
+        if vmax > 0.0 {
+            dt = dt.min(cfl * h / vmax);
+        }
+        let a = self.max_acceleration.max(gravity);
+        if a > 0.0 {
+            dt = dt.min(ACCELERATION_FACTOR * (h / a).sqrt());
+        }
+        if self.viscosity > 0.0 {
+            dt = dt.min(0.125 * h * h / self.viscosity);
+        }
+        dt
+    }
+
+    /// Advances the water by `dt` under gravity `g`; walls are fixed.
+    pub fn step(
+        &mut self,
+        water: &mut FluidSet<2>,
+        walls: &WallSet<2>,
+        g: &Vector2<f64>,
+        dt: f64,
+    ) -> Result<(), FluidError> {
+        let t0 = Instant::now();
+        let nw = water.len();
+        let nodes_x: Vec<Vector2<f64>> = water
+            .position
+            .iter()
+            .chain(&walls.position)
+            .copied()
+            .collect();
+        let n_nodes = nodes_x.len();
+        let radius = self.kernel.support();
+        let grid = CellGrid::new(&nodes_x, radius);
+        let nl = NeighbourList::build(&nodes_x, &grid, &nodes_x, radius, true);
+        let t1 = Instant::now();
+
+        let kernel = self.kernel;
+        let dx = self.spacing;
+        let vol = dx * dx;
+        let rho0 = self.rest_density;
+        let w_dx = kernel.w(dx);
+        let geometry: Vec<Geometry> = (0..nw)
+            .into_par_iter()
+            .map(|i| {
+                let mut geo = Geometry {
+                    kernel_sum: kernel.w(0.0),
+                    ..Geometry::default()
+                };
+                let mut m = Matrix2::zeros();
+                for &j in nl.of(i) {
+                    let x_ij = nodes_x[i] - nodes_x[j as usize];
+                    let r = x_ij.norm();
+                    let w = kernel.w(r);
+                    let grad = kernel.grad(&x_ij, r);
+                    m -= x_ij * grad.transpose() * vol;
+                    geo.kernel_sum += w;
+                    geo.div_r -= vol * x_ij.dot(&grad);
+                    let pairing = 1.0
+                        + lind2012_shifting::PAIRING_R
+                            * (w / w_dx).powi(lind2012_shifting::PAIRING_N);
+                    geo.grad_c += grad * (vol * pairing);
+                }
+                // a near-singular matrix (a lone particle or a thin jet): no correction
+                geo.correction = match m.try_inverse() {
+                    Some(inv) if m.determinant() > 0.1 => inv,
+                    _ => Matrix2::identity(),
+                };
+                geo
+            })
+            .collect();
+        for (rho, geo) in water.density.iter_mut().zip(&geometry) {
+            *rho = rho0 * geo.kernel_sum / self.lattice_sum;
+        }
+
+        // free surface and the roles of the nodes
+        let threshold = self.options.free_surface_threshold;
+        let mut nodes: Vec<Node> = (0..n_nodes)
+            .map(|n| {
+                if n < nw {
+                    if geometry[n].div_r < threshold {
+                        Node::Fixed(0.0)
+                    } else {
+                        Node::Unknown
+                    }
+                } else {
+                    Node::Excluded
+                }
+            })
+            .collect();
+        // a wall particle is an unknown when it touches water inside the fluid, at p = 0 when it
+        // touches only free-surface water (a wall above the water line), else left out
+        for b in nw..n_nodes {
+            let mut touches = false;
+            for &j in nl.of(b) {
+                match nodes[j as usize] {
+                    Node::Unknown if (j as usize) < nw => {
+                        nodes[b] = Node::Unknown;
+                        break;
+                    }
+                    _ if (j as usize) < nw => touches = true,
+                    _ => {}
+                }
+            }
+            if touches && nodes[b] == Node::Excluded {
+                nodes[b] = Node::Fixed(0.0);
+            }
+        }
+        let up = -g.try_normalize(0.0).unwrap_or(Vector2::new(0.0, -1.0));
+        free_surface::anchor_components(&mut nodes, &nl, |n| nodes_x[n].dot(&up), |n| n < nw);
+        for (i, fs) in water.free_surface.iter_mut().enumerate() {
+            *fs = matches!(nodes[i], Node::Fixed(_));
+        }
+        let near_surface: Vec<bool> = (0..nw)
+            .into_par_iter()
+            .map(|i| {
+                water.free_surface[i]
+                    || nl
+                        .of(i)
+                        .iter()
+                        .any(|&j| (j as usize) < nw && water.free_surface[j as usize])
+            })
+            .collect();
+        let density_error = (0..nw)
+            .filter(|&i| !near_surface[i])
+            .map(|i| (water.density[i] / rho0 - 1.0).abs())
+            .fold(0.0, f64::max);
+        self.max_density_error = self.max_density_error.max(density_error);
+
+        // predictor: gravity and Morris et al. (1997) laminar viscosity
+        let e2 = shao_lo2003_ppe::eta2(&kernel);
+        let nu = self.viscosity;
+        let v_star: Vec<Vector2<f64>> = (0..nw)
+            .into_par_iter()
+            .map(|i| {
+                let mut lap = Vector2::zeros();
+                if nu > 0.0 {
+                    for &j in nl.of(i) {
+                        let j = j as usize;
+                        let r = (nodes_x[i] - nodes_x[j]).norm();
+                        let v_ij = if j < nw {
+                            water.velocity[i] - water.velocity[j]
+                        } else {
+                            let b = j - nw;
+                            if walls.slip[b] == Slip::FreeSlip {
+                                continue;
+                            }
+                            boundary::relative_velocity(
+                                walls,
+                                b,
+                                &nodes_x[i],
+                                &water.velocity[i],
+                                dx,
+                            )
+                        };
+                        lap += v_ij * (vol * 2.0 * pair_factor(&kernel, r, e2));
+                    }
+                }
+                water.velocity[i] + (g + lap * nu) * dt
+            })
+            .collect();
+
+        // right-hand side: −m_i s_i, s_i = ∇·v*_i / Δt (+ density term)
+        let gamma = match self.options.ppe_source {
+            PpeSource::VelocityDivergence => 0.0,
+            PpeSource::DensityInvariance => 1.0,
+            PpeSource::Blend => self.options.blend_weight,
+        };
+        let mass = rho0 * vol;
+        let wall_v_star = g * dt;
+        let velocity_of = |n: usize| {
+            if n < nw {
+                v_star[n]
+            } else {
+                wall_v_star
+            }
+        };
+        let pair_c = 8.0 * mass / (4.0 * rho0 * rho0);
+        let row_source: Vec<f64> = (0..n_nodes)
+            .into_par_iter()
+            .map(|i| {
+                if nodes[i] != Node::Unknown {
+                    return 0.0;
+                }
+                if i >= nw {
+                    // wall row: the hydrostatic extension of the water pressure
+                    let mut s = 0.0;
+                    for &j in nl.of(i) {
+                        let j = j as usize;
+                        if nodes[j] != Node::Excluded {
+                            let x_ij = nodes_x[i] - nodes_x[j];
+                            let f = pair_factor(&kernel, x_ij.norm(), e2);
+                            s += pair_c * f * rho0 * g.dot(&x_ij);
+                        }
+                    }
+                    return -mass * s;
+                }
+                let vi = velocity_of(i);
+                let mut div = 0.0;
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    let x_ij = nodes_x[i] - nodes_x[j];
+                    let r = x_ij.norm();
+                    div += vol * (velocity_of(j) - vi).dot(&kernel.grad(&x_ij, r));
+                }
+                let mut s = div / dt;
+                if gamma > 0.0 {
+                    s += gamma * (rho0 - water.density[i]) / (rho0 * dt * dt);
+                }
+                -mass * s
+            })
+            .collect();
+        let t2 = Instant::now();
+
+        let weight = mass * pair_c;
+        let system =
+            shao_lo2003_ppe::assemble(&nodes_x, &nl, &kernel, &nodes, &row_source, |_, _| weight)
+                .map_err(FluidError::Solver)?;
+        let mut node_pressure: Vec<f64> = water
+            .pressure
+            .iter()
+            .chain(&self.wall_pressure)
+            .copied()
+            .collect();
+        let mut x = if self.options.warm_start {
+            system.gather(&node_pressure)
+        } else {
+            vec![0.0; system.matrix.n()]
+        };
+        let cg = CgOptions {
+            rel_tol: self.options.cg_tolerance,
+            max_iter: self.options.cg_max_iterations,
+        };
+        let mut t3 = Instant::now();
+        if system.matrix.n() > 0 {
+            let (iterations, residual, converged) = match self.options.preconditioner {
+                PpeSolver::Direct => {
+                    t3 = Instant::now();
+                    x = cholesky_solve(&system.matrix, &system.rhs).map_err(FluidError::Solver)?;
+                    (0, 0.0, true)
+                }
+                kind => {
+                    let pc = if kind == PpeSolver::Ic0 {
+                        let ic = match self.ic0.take() {
+                            Some(mut ic) => {
+                                ic.refactor(&system.matrix).map_err(FluidError::Solver)?;
+                                ic
+                            }
+                            _ => Ic0::factor(&system.matrix).map_err(FluidError::Solver)?,
+                        };
+                        Preconditioner::Ic0(ic)
+                    } else {
+                        Preconditioner::jacobi(&system.matrix).map_err(FluidError::Solver)?
+                    };
+                    t3 = Instant::now();
+                    let rep = self
+                        .workspace
+                        .solve(&system.matrix, &system.rhs, &mut x, &pc, &cg);
+                    if let Preconditioner::Ic0(ic) = pc {
+                        self.ic0 = Some(ic);
+                    }
+                    (rep.iterations as u64, rep.relative_residual, rep.converged)
+                }
+            };
+            let s = &mut self.stats;
+            s.solves += 1;
+            s.iterations_total += iterations;
+            s.iterations_max = s.iterations_max.max(iterations);
+            s.last_iterations = iterations;
+            s.last_residual = residual;
+            s.last_unknowns = system.matrix.n();
+            s.not_converged += u64::from(!converged);
+        }
+        system.scatter(&nodes, &x, &mut node_pressure);
+        let t4 = Instant::now();
+
+        // corrector, positions, shifting, wall guard
+        let shifting = self.options.shifting;
+        let a_shift = self.options.shifting_coefficient;
+        let h = kernel.h;
+        let updated: Vec<(Vector2<f64>, Vector2<f64>, bool)> = (0..nw)
+            .into_par_iter()
+            .map(|i| {
+                let mut grad_p = Vector2::zeros();
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    let x_ij = nodes_x[i] - nodes_x[j];
+                    let r = x_ij.norm();
+                    let p_j = if j < nw {
+                        node_pressure[j]
+                    } else {
+                        // the wall as the hydrostatic mirror of particle i
+                        node_pressure[i] - rho0 * g.dot(&x_ij)
+                    };
+                    grad_p += kernel.grad(&x_ij, r) * (vol * (p_j - node_pressure[i]));
+                }
+                let mut v = v_star[i] - geometry[i].correction * grad_p * (dt / rho0);
+                let mut x = nodes_x[i] + v * dt;
+                if shifting {
+                    let d = a_shift * h * v.norm() * dt;
+                    x += lind2012_shifting::shift(&geometry[i].grad_c, d, near_surface[i], dx);
+                }
+                // wall guard: back onto the face of any wall particle it went behind
+                let mut hit = false;
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    if j < nw {
+                        continue;
+                    }
+                    let b = j - nw;
+                    let n = walls.normal[b];
+                    let s = n.dot(&(x - walls.position[b])) - walls.face_distance[b];
+                    if s < 0.0 {
+                        x -= n * s;
+                        let vn = v.dot(&n);
+                        if vn < 0.0 {
+                            v -= n * vn;
+                        }
+                        hit = true;
+                    }
+                }
+                (x, v, hit)
+            })
+            .collect();
+        let mut amax: f64 = 0.0;
+        for (i, (x, v, hit)) in updated.into_iter().enumerate() {
+            amax = amax.max((v - water.velocity[i]).norm() / dt);
+            water.position[i] = x;
+            water.velocity[i] = v;
+            self.wall_guard_hits += u64::from(hit);
+        }
+        self.max_acceleration = amax;
+        water.pressure.copy_from_slice(&node_pressure[..nw]);
+        self.wall_pressure.copy_from_slice(&node_pressure[nw..]);
+        let t5 = Instant::now();
+        let tm = &mut self.timers;
+        tm.neighbours += (t1 - t0).as_secs_f64();
+        tm.predict += (t2 - t1).as_secs_f64();
+        tm.assemble += (t3 - t2).as_secs_f64();
+        tm.solve += (t4 - t3).as_secs_f64();
+        tm.correct += (t5 - t4).as_secs_f64();
+        Ok(())
+    }
+}
