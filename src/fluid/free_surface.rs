@@ -77,10 +77,9 @@ pub fn anchor_components(
                     fixed_now += 1;
                 } else {
                     // a group without water (walls only) cannot carry pressure: leave it out
-                    for i in 0..n {
-                        if nodes[i] == Node::Unknown && find(&mut parent, i as u32) as usize == root
-                        {
-                            nodes[i] = Node::Excluded;
+                    for (i, node) in nodes.iter_mut().enumerate() {
+                        if *node == Node::Unknown && find(&mut parent, i as u32) as usize == root {
+                            *node = Node::Excluded;
                         }
                     }
                 }

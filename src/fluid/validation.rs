@@ -1,1 +1,239 @@
-//! Validation helpers.
+//! Comparisons of water runs with published experiments, as library functions that return
+//! numbers and series (the CLI's `validate` plugs them in).
+//!
+//! - Martin & Moyce (1952), Phil. Trans. R. Soc. A 244:312: the surge front Z(T) of a column a
+//!   wide and 2a high, T = t √(2g/a), Z = x_front/a. The release of the experiment was not
+//!   instantaneous, so the simulation at T − ΔT is compared with the experiment at T for the one
+//!   shift ΔT in [0, max_shift] that minimises the squared error (least squares, found on a grid
+//!   of 0.001).
+//! - Buchner (2002) / Zhou et al. (1999): the pressure on the downstream wall at P1, 0.16 m
+//!   above the floor, t* = t √(g/H), p* = p/(ρ g H), H = 0.6 m.
+
+use crate::integrate::{Breakdown, Simulation};
+use crate::output::probes::{front, water_pressure};
+use nalgebra::Vector2;
+use std::path::Path;
+
+/// Reads a two-column CSV with `#` comment lines and a header row.
+pub fn read_xy_csv(path: &Path) -> Result<Vec<(f64, f64)>, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut out = Vec::new();
+    for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let mut parts = line.split(',').map(|s| s.trim().parse::<f64>());
+        match (parts.next(), parts.next()) {
+            (Some(Ok(x)), Some(Ok(y))) => out.push((x, y)),
+            _ if line.trim().is_empty() => {}
+            _ => return Err(format!("{}: bad line `{line}`", path.display())),
+        }
+    }
+    Ok(out)
+}
+
+/// Linear interpolation in a series sorted by x (None outside it).
+pub fn interpolate(series: &[(f64, f64)], x: f64) -> Option<f64> {
+    let k = series.partition_point(|p| p.0 < x);
+    if k == 0 {
+        return (series.first()?.0 == x).then(|| series[0].1);
+    }
+    let (a, b) = (series[k - 1], *series.get(k)?);
+    Some(a.1 + (b.1 - a.1) * (x - a.0) / (b.0 - a.0))
+}
+
+/// Runs `sim` to `end`, sampling `f` every `interval` (and at t = 0).
+pub fn sample_run(
+    sim: &mut Simulation,
+    end: f64,
+    interval: f64,
+    mut f: impl FnMut(&Simulation) -> f64,
+) -> Result<Vec<(f64, f64)>, Breakdown> {
+    let mut out = vec![(sim.time, f(sim))];
+    let mut next = interval;
+    while sim.time < end * (1.0 - 1e-12) {
+        sim.step(next.min(end))?;
+        if sim.time >= next - 1e-12 * end {
+            out.push((sim.time, f(sim)));
+            next += interval;
+        }
+    }
+    Ok(out)
+}
+
+/// A simulated series against an experimental one, after a fitted time shift.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ShiftedComparison {
+    /// The fitted ΔT: the simulation at T − ΔT is compared with the experiment at T.
+    pub shift: f64,
+    /// Root-mean-square difference over the experimental points the simulation covers.
+    pub rms: f64,
+    /// (T, simulated at T − ΔT, experiment) at each covered experimental point.
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+impl ShiftedComparison {
+    /// Relative error |sim − exp|/exp of the experimental point nearest to `t`.
+    pub fn relative_error_near(&self, t: f64) -> Option<f64> {
+        self.points
+            .iter()
+            .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+            .map(|p| (p.1 - p.2).abs() / p.2.abs())
+    }
+}
+
+/// (T, simulated at T − shift, experiment) at the experimental points the simulation covers.
+type Matched = Vec<(f64, f64, f64)>;
+
+fn compare_at_shift(sim: &[(f64, f64)], exp: &[(f64, f64)], shift: f64) -> Matched {
+    exp.iter()
+        .filter_map(|&(t, e)| interpolate(sim, t - shift).map(|s| (t, s, e)))
+        .collect()
+}
+
+/// Fits the shift ΔT in [0, max_shift] (grid 0.001) minimising the squared difference.
+pub fn compare_shifted(
+    sim: &[(f64, f64)],
+    exp: &[(f64, f64)],
+    max_shift: f64,
+) -> ShiftedComparison {
+    let steps = (max_shift / 1e-3).round() as usize;
+    let mut best: Option<(f64, f64, Matched)> = None;
+    for k in 0..=steps {
+        let shift = k as f64 * 1e-3;
+        let pts = compare_at_shift(sim, exp, shift);
+        if pts.is_empty() {
+            continue;
+        }
+        let sq = pts.iter().map(|p| (p.1 - p.2).powi(2)).sum::<f64>() / pts.len() as f64;
+        if best.as_ref().is_none_or(|b| sq < b.1) {
+            best = Some((shift, sq, pts));
+        }
+    }
+    let (shift, sq, points) = best.unwrap_or((0.0, f64::NAN, vec![]));
+    ShiftedComparison {
+        shift,
+        rms: sq.sqrt(),
+        points,
+    }
+}
+
+/// Result of a Martin & Moyce run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct MartinMoyce {
+    /// The simulated front, (T, Z).
+    pub front: Vec<(f64, f64)>,
+    pub comparison: ShiftedComparison,
+    pub water_particles_start: usize,
+    pub water_particles_end: usize,
+    /// Largest |ρ/ρ0 − 1| of interior particles over the run.
+    pub density_error_max: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+}
+
+/// Runs a Martin & Moyce column of base width `a` (the front probe follows the water along +x
+/// from the back wall at x = 0) and compares the front with `reference` (T, Z).
+pub fn martin_moyce(
+    mut sim: Simulation,
+    a: f64,
+    reference: &[(f64, f64)],
+    max_shift: f64,
+) -> Result<MartinMoyce, Breakdown> {
+    let started = std::time::Instant::now();
+    let g = sim.gravity.norm();
+    let scale = (2.0 * g / a).sqrt();
+    let end = sim.scene.case.time.end;
+    let dx = sim.spacing();
+    let n0 = sim.water.len();
+    let raw = sample_run(&mut sim, end, 0.02 / scale, |s| {
+        front(&s.water.position, &Vector2::new(1.0, 0.0), dx)
+    })?;
+    let front: Vec<(f64, f64)> = raw.iter().map(|&(t, x)| (t * scale, x / a)).collect();
+    let comparison = compare_shifted(&front, reference, max_shift);
+    Ok(MartinMoyce {
+        front,
+        comparison,
+        water_particles_start: n0,
+        water_particles_end: sim.water.len(),
+        density_error_max: sim
+            .fluid_stage
+            .as_ref()
+            .map_or(0.0, |f| f.max_density_error),
+        steps: sim.steps,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Result of a wall-pressure run (Buchner 2002 P1).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct WallPressure {
+    /// The simulated pressure, (t*, p*).
+    pub pressure: Vec<(f64, f64)>,
+    /// RMS of p* against the experiment over the experiment's times the run covers.
+    pub rms: f64,
+    /// Largest simulated p* after the first impact, with its t*.
+    pub peak: (f64, f64),
+    pub wall_time_s: f64,
+}
+
+/// Runs a Zhou/Buchner dam break of column height `height` and samples the Shepard-averaged
+/// water pressure at `point` every `interval` s, compared with `reference` (t*, p*).
+pub fn wall_pressure(
+    mut sim: Simulation,
+    height: f64,
+    point: [f64; 2],
+    interval: f64,
+    reference: &[(f64, f64)],
+) -> Result<WallPressure, Breakdown> {
+    let started = std::time::Instant::now();
+    let g = sim.gravity.norm();
+    let rho = sim.scene.case.water_material.density;
+    let end = sim.scene.case.time.end;
+    let kernel = sim.kernel;
+    let p = Vector2::new(point[0], point[1]);
+    let raw = sample_run(&mut sim, end, interval, |s| {
+        let v = water_pressure(&s.water, &p, &kernel);
+        if v.is_finite() {
+            v
+        } else {
+            0.0
+        }
+    })?;
+    let ts = (g / height).sqrt();
+    let pressure: Vec<(f64, f64)> = raw
+        .iter()
+        .map(|&(t, v)| (t * ts, v / (rho * g * height)))
+        .collect();
+    let pts = compare_at_shift(&pressure, reference, 0.0);
+    let rms =
+        (pts.iter().map(|p| (p.1 - p.2).powi(2)).sum::<f64>() / pts.len().max(1) as f64).sqrt();
+    let peak =
+        pressure.iter().copied().fold(
+            (0.0, f64::NEG_INFINITY),
+            |b, p| if p.1 > b.1 { p } else { b },
+        );
+    Ok(WallPressure {
+        pressure,
+        rms,
+        peak,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shift_fit_recovers_a_known_shift() {
+        let sim: Vec<(f64, f64)> = (0..400)
+            .map(|k| (k as f64 * 0.01, (k as f64 * 0.01).powi(2)))
+            .collect();
+        let exp: Vec<(f64, f64)> = [1.0, 1.5, 2.0, 2.5]
+            .iter()
+            .map(|&t: &f64| (t, (t - 0.12).powi(2)))
+            .collect();
+        let c = compare_shifted(&sim, &exp, 0.3);
+        assert!((c.shift - 0.12).abs() < 1.5e-3, "{c:?}");
+        assert!(c.rms < 1e-3);
+    }
+}
