@@ -174,7 +174,7 @@ pub fn run_benchmarks(names: &[String], paths: &Paths) -> Result<PathBuf, String
         md.push_str(&soil_bench(paths)?);
     }
     if all || names.iter().any(|n| n == "fos") {
-        md.push_str("\n");
+        md.push('\n');
         md.push_str(&fos_bench(paths)?);
     }
     let path = paths.root.join("validation").join("BENCH.md");

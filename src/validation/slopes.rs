@@ -1,5 +1,6 @@
 //! The thesis's three dry slopes (and the 2:1 variant of slope 3), each from a stress-free start
-//! (as the thesis) and from the gravity-ramp start: does it fail or stand?
+//! (as the thesis), from the gravity-ramp start and from a geostatic (Jaky K0) start: does it
+//! fail or stand?
 
 use super::figures::{self, Snapshot};
 use super::{Check, Paths, Section};
@@ -62,8 +63,11 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
     section.text.push(
         "Each slope runs from the thesis's stress-free start (full gravity at once) and from the \
          gravity-ramp start (gravity raised over two fundamental shear periods with velocity \
-         damping, held for two more, then released at rest). A slope counts as failed when some \
-         particle has moved more than a tenth of the face height by the end time."
+         damping, held for two more, then released at rest) and from a geostatic start \
+         (σ_yy = −Σρg dz over each lattice column, σ_xx = σ_zz = K0 σ_yy with Jaky's \
+         K0 = 1 − sin φ: a level-ground state, not in equilibrium near the face). A slope counts \
+         as failed when some particle has moved more than a tenth of the face height by the end \
+         time."
             .into(),
     );
     let dir = paths.figures();
@@ -72,7 +76,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         "|---|---|---|---|---|---|---|---|---|".to_string(),
     ];
     for slope in &SLOPES {
-        for start in ["stress_free", "gravity_ramp"] {
+        for start in ["stress_free", "gravity_ramp", "geostatic"] {
             let mut overrides = vec![format!("initial_stress.kind=\"{start}\"")];
             if quick {
                 overrides.push(format!("time.end={}", slope.quick_end));
