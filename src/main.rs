@@ -48,7 +48,7 @@ enum Command {
     },
     /// Run the validation cases; write validation/REPORT.md and figures.
     Validate {
-        /// Validation names (bui2008_collapse, thesis_slopes, slope_stability) or `all`.
+        /// Validation names (bui2008_collapse, thesis_slopes, slope_stability, dam_break) or `all`.
         names: Vec<String>,
         /// Shorter, coarser versions (a few minutes).
         #[arg(long)]

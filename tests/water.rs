@@ -4,7 +4,8 @@
 mod common;
 
 use geosph::fluid::shao_lo2003_ppe::{assemble, Node};
-use geosph::fluid::validation::{martin_moyce, read_xy_csv};
+use geosph::fluid::validation::martin_moyce;
+use geosph::validation::read_xy_csv;
 use geosph::integrate::Simulation;
 use geosph::kernel::{Kernel, KernelKind};
 use geosph::linsolve::{cholesky_solve, conjugate_gradient, CgOptions, Preconditioner};
@@ -197,13 +198,8 @@ fn martin_moyce_front_at_coarse_spacing() {
     .unwrap();
     let reference = read_xy_csv(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/validation-data/martin_moyce_1952_front.csv"
+        "/validation/data/martin_moyce_1952_front.csv"
     )))
-    .or_else(|_| {
-        read_xy_csv(std::path::Path::new(
-            "/work/shared/validation-data/martin_moyce_1952_front.csv",
-        ))
-    })
     .unwrap();
     let r = martin_moyce(sim, a, &reference, 0.3).unwrap();
     let c = &r.comparison;

@@ -12,23 +12,6 @@
 use crate::integrate::{Breakdown, Simulation};
 use crate::output::probes::{front, water_pressure};
 use nalgebra::Vector2;
-use std::path::Path;
-
-/// Reads a two-column CSV with `#` comment lines and a header row.
-pub fn read_xy_csv(path: &Path) -> Result<Vec<(f64, f64)>, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut out = Vec::new();
-    for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
-        let mut parts = line.split(',').map(|s| s.trim().parse::<f64>());
-        match (parts.next(), parts.next()) {
-            (Some(Ok(x)), Some(Ok(y))) => out.push((x, y)),
-            _ if line.trim().is_empty() => {}
-            _ => return Err(format!("{}: bad line `{line}`", path.display())),
-        }
-    }
-    Ok(out)
-}
 
 /// Linear interpolation in a series sorted by x (None outside it).
 pub fn interpolate(series: &[(f64, f64)], x: f64) -> Option<f64> {

@@ -3,6 +3,7 @@
 //! Every number in the report is computed here; nothing is typed in.
 
 pub mod bui_collapse;
+pub mod dam_break;
 pub mod figures;
 pub mod slope_stability;
 pub mod slopes;
@@ -56,7 +57,12 @@ impl Paths {
 }
 
 /// The validation cases by name.
-pub const NAMES: [&str; 3] = ["bui2008_collapse", "thesis_slopes", "slope_stability"];
+pub const NAMES: [&str; 4] = [
+    "bui2008_collapse",
+    "thesis_slopes",
+    "slope_stability",
+    "dam_break",
+];
 
 /// Runs the named validations (`all` for every one).
 pub fn run(names: &[String], quick: bool, paths: &Paths) -> Result<Vec<Section>, String> {
@@ -72,6 +78,7 @@ pub fn run(names: &[String], quick: bool, paths: &Paths) -> Result<Vec<Section>,
             "bui2008_collapse" => bui_collapse::validate(quick, paths)?,
             "thesis_slopes" => slopes::validate(quick, paths)?,
             "slope_stability" => slope_stability::validate(quick, paths)?,
+            "dam_break" => dam_break::validate(quick, paths)?,
             other => {
                 return Err(format!(
                     "unknown validation `{other}`; known: {}",

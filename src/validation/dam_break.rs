@@ -1,0 +1,156 @@
+//! Dam breaks: the Martin & Moyce (1952) surge front at three spacings, and the Buchner (2002)
+//! pressure at P1 on the downstream wall of the Zhou/Buchner tank.
+
+use super::{read_xy_csv, Check, Paths, Section};
+use crate::fluid::validation::{martin_moyce, wall_pressure};
+use crate::integrate::Simulation;
+use crate::output::plot::{self, Series, SeriesStyle};
+use crate::scene::Scene;
+
+/// Base width of the Martin & Moyce column (m).
+const A: f64 = 0.05715;
+
+pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
+    let mut sec = Section {
+        name: "dam_break".into(),
+        title: "Dam break: Martin & Moyce front, Buchner wall pressure".into(),
+        ..Default::default()
+    };
+    sec.text.push(
+        "Martin & Moyce: T = t√(2g/a), Z = x_front/a; the simulation at T − ΔT is compared with \
+         the experiment at T for the one shift ΔT ∈ [0, 0.3] that minimises the squared error \
+         (the experiment's release was not instantaneous). Front: the furthest water particle \
+         with at least 3 neighbours within 1.5 dx, plus dx/2."
+            .into(),
+    );
+    let reference = read_xy_csv(&paths.data("martin_moyce_1952_front.csv"))?;
+    let divisions: &[u32] = if quick { &[10, 20] } else { &[10, 20, 40] };
+    let mut rows = vec![
+        "| spacing | water particles | ΔT | RMS ΔZ | error T=1.5 | error T=2.0 | error T=2.5 | max abs(ρ/ρ0 − 1) | particles lost | steps | wall (s) |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
+    ];
+    let mut series = vec![Series {
+        label: "Martin & Moyce (1952)".into(),
+        points: reference.clone(),
+        colour: (0, 0, 0),
+        style: SeriesStyle::Markers,
+    }];
+    let colours = [(200, 30, 30), (30, 120, 30), (30, 60, 200)];
+    for (k, &n) in divisions.iter().enumerate() {
+        let dx = A / n as f64;
+        let scene = Scene::load(
+            &paths.case("dam_break_martin_moyce"),
+            &[format!("numerics.spacing={dx}"), "time.end=0.16".into()],
+        )
+        .map_err(|e| e.to_string())?;
+        let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
+        let r = martin_moyce(sim, A, &reference, 0.3).map_err(|e| e.to_string())?;
+        let c = &r.comparison;
+        let err = |t: f64| c.relative_error_near(t).unwrap_or(f64::NAN);
+        rows.push(format!(
+            "| a/{n} | {} | {:.3} | {:.3} | {:.1}% | {:.1}% | {:.1}% | {:.3} | {} | {} | {:.1} |",
+            r.water_particles_start,
+            c.shift,
+            c.rms,
+            100.0 * err(1.5),
+            100.0 * err(2.0),
+            100.0 * err(2.5),
+            r.density_error_max,
+            r.water_particles_start - r.water_particles_end,
+            r.steps,
+            r.wall_time_s
+        ));
+        if n == 20 {
+            let worst = [1.5, 2.0, 2.5].iter().map(|&t| err(t)).fold(0.0, f64::max);
+            sec.checks.push(Check {
+                name: "Martin & Moyce front, a/20".into(),
+                reference: "Martin & Moyce 1952".into(),
+                metric: "largest front error at T = 1.5, 2, 2.5 (shift fitted)".into(),
+                value: format!("{:.1}% (ΔT = {:.3})", 100.0 * worst, c.shift),
+                tolerance: "10%".into(),
+                pass: Some(worst <= 0.10),
+            });
+            sec.checks.push(Check {
+                name: "Martin & Moyce incompressibility, a/20".into(),
+                reference: "ρ = ρ0".into(),
+                metric: "max abs(ρ/ρ0 − 1)".into(),
+                value: format!("{:.3}", r.density_error_max),
+                tolerance: "0.01".into(),
+                pass: Some(r.density_error_max < 0.01),
+            });
+        }
+        series.push(Series {
+            label: format!("geosph, a/{n} (shifted by ΔT = {:.2})", c.shift),
+            points: r.front.iter().map(|&(t, z)| (t + c.shift, z)).collect(),
+            colour: colours[k % 3],
+            style: SeriesStyle::Line,
+        });
+    }
+    let file = "dam_break_martin_moyce_front.png";
+    plot::line_chart(
+        paths.figures().join(file),
+        "Dam break: surge front, Martin & Moyce (1952)",
+        "T = t √(2g/a)",
+        "Z = x / a",
+        &series,
+        false,
+        false,
+    )
+    .map_err(|e| e.to_string())?;
+    sec.figures.push((format!("figures/{file}"), "Surge front Z(T)".into()));
+    sec.text.push(rows.join("\n"));
+
+    // Buchner (2002) P1
+    let p1 = read_xy_csv(&paths.data("buchner_2002_pressure_p1.csv"))?;
+    let dx = if quick { 0.02 } else { 0.01 };
+    let scene = Scene::load(&paths.case("dam_break_tank"), &[format!("numerics.spacing={dx}")])
+        .map_err(|e| e.to_string())?;
+    let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
+    match wall_pressure(sim, 0.6, [3.22, 0.16], 0.002, &p1) {
+        Ok(w) => {
+            sec.checks.push(Check {
+                name: format!("Buchner P1 pressure, dx = {dx} m"),
+                reference: "Buchner 2002".into(),
+                metric: "RMS of p/(ρgH)".into(),
+                value: format!("{:.3} (peak {:.2} at t* = {:.2})", w.rms, w.peak.1, w.peak.0),
+                tolerance: "—".into(),
+                pass: None,
+            });
+            let file = "dam_break_buchner_p1.png";
+            plot::line_chart(
+                paths.figures().join(file),
+                "Dam break: pressure at P1 (0.16 m) on the downstream wall",
+                "t* = t √(g/H)",
+                "p* = p / (ρ g H)",
+                &[
+                    Series {
+                        label: "Buchner (2002)".into(),
+                        points: p1,
+                        colour: (0, 0, 0),
+                        style: SeriesStyle::Markers,
+                    },
+                    Series {
+                        label: format!("geosph, dx = {dx} m"),
+                        points: w.pressure,
+                        colour: (200, 30, 30),
+                        style: SeriesStyle::Line,
+                    },
+                ],
+                false,
+                false,
+            )
+            .map_err(|e| e.to_string())?;
+            sec.figures
+                .push((format!("figures/{file}"), "Wall pressure at P1".into()));
+        }
+        Err(b) => sec.checks.push(Check {
+            name: format!("Buchner P1 pressure, dx = {dx} m"),
+            reference: "Buchner 2002".into(),
+            metric: "run".into(),
+            value: format!("stopped: {b}"),
+            tolerance: "—".into(),
+            pass: Some(false),
+        }),
+    }
+    Ok(sec)
+}
