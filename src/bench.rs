@@ -161,6 +161,97 @@ pub fn fos_bench(paths: &Paths) -> Result<String, String> {
     Ok(md)
 }
 
+/// Water: dam-break front error against wall time (Martin & Moyce at three spacings), CG
+/// iterations with and without warm start, the PPE's share, and the 1 m × 2 m column of
+/// `dam_break_1x2` beside the peer codes' timings quoted in the water issue.
+pub fn water_bench(paths: &Paths) -> Result<String, String> {
+    use crate::fluid::{bench, validation::martin_moyce};
+    use crate::integrate::Simulation;
+    use crate::output::plot::{self, Series, SeriesStyle};
+    let a = 0.05715;
+    let reference = crate::validation::read_xy_csv(&paths.data("martin_moyce_1952_front.csv"))?;
+    let mut md = String::from(
+        "## Water: error against wall time (Martin & Moyce front, 2 threads)\n\n\
+         | spacing | water particles | steps | wall (s) | RMS ΔZ | ΔT |\n|---|---|---|---|---|---|\n",
+    );
+    let mut points = Vec::new();
+    for n in [10u32, 20, 40] {
+        let scene = Scene::load(
+            &paths.case("dam_break_martin_moyce"),
+            &[format!("numerics.spacing={}", a / n as f64), "time.end=0.16".into()],
+        )
+        .map_err(|e| e.to_string())?;
+        let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
+        let r = martin_moyce(sim, a, &reference, 0.3).map_err(|e| e.to_string())?;
+        md.push_str(&format!(
+            "| a/{n} | {} | {} | {:.2} | {:.3} | {:.3} |\n",
+            r.water_particles_start, r.steps, r.wall_time_s, r.comparison.rms, r.comparison.shift
+        ));
+        points.push((r.wall_time_s, r.comparison.rms));
+    }
+    let file = "bench_water_error_vs_time.png";
+    plot::line_chart(
+        paths.figures().join(file),
+        "Dam-break front RMS error against wall time (a/10, a/20, a/40)",
+        "wall time (s)",
+        "RMS of Z against Martin & Moyce",
+        &[Series {
+            label: "geosph ISPH".into(),
+            points,
+            colour: (200, 30, 30),
+            style: SeriesStyle::Line,
+        }],
+        true,
+        true,
+    )
+    .map_err(|e| e.to_string())?;
+    md.push_str(&format!("\n![error against wall time](figures/{file})\n\n"));
+    md.push_str(
+        "### Warm start and the PPE's share (Martin & Moyce, a/20)\n\n\
+         | warm start | steps | wall (s) | CG iterations mean | max | PPE share of the fluid stage | water particle-steps/s |\n|---|---|---|---|---|---|---|\n",
+    );
+    for warm in [true, false] {
+        let scene = Scene::load(
+            &paths.case("dam_break_martin_moyce"),
+            &["time.end=0.16".into(), format!("numerics.fluid.warm_start={warm}")],
+        )
+        .map_err(|e| e.to_string())?;
+        let b = bench::run(Simulation::new(scene).map_err(|e| e.to_string())?)
+            .map_err(|e| e.to_string())?;
+        md.push_str(&format!(
+            "| {warm} | {} | {:.2} | {:.1} | {} | {:.0}% | {:.3e} |\n",
+            b.steps,
+            b.wall_time_s,
+            b.cg_iterations_mean,
+            b.cg_iterations_max,
+            100.0 * b.ppe_share,
+            b.particle_steps_per_s
+        ));
+    }
+    md.push_str(
+        "\n### dam_break_1x2 (1 m × 2 m column, spacing 0.02 m, 0.5 s, 2 threads)\n\n\
+         Peer timings on this kind of machine, quoted from the water issue (not rerun here): a C++ \
+         WCSPH code about 20 s (front 2.88 m), PySPH WCSPH about 19 s (2.89 m), a Rust IISPH \
+         library 1.6 s (2.49 m); converged front 2.93 m. Target: under 4 s within 2% of 2.93 m.\n\n",
+    );
+    let scene = Scene::load(&paths.case("dam_break_1x2"), &[]).map_err(|e| e.to_string())?;
+    match bench::run(Simulation::new(scene).map_err(|e| e.to_string())?) {
+        Ok(b) => md.push_str(&format!(
+            "| water particles | steps | wall (s) | front at end (m) | CG mean / max | PPE share |\n|---|---|---|---|---|---|\n\
+             | {} | {} | {:.1} | {:.3} | {:.1} / {} | {:.0}% |\n",
+            b.water_particles,
+            b.steps,
+            b.wall_time_s,
+            b.front_m,
+            b.cg_iterations_mean,
+            b.cg_iterations_max,
+            100.0 * b.ppe_share
+        )),
+        Err(e) => md.push_str(&format!("The run stopped itself: {e}.\n")),
+    }
+    Ok(md)
+}
+
 /// Runs the named benchmarks and writes `validation/BENCH.md`.
 pub fn run_benchmarks(names: &[String], paths: &Paths) -> Result<PathBuf, String> {
     let all = names.is_empty() || names.iter().any(|n| n == "all");
@@ -172,6 +263,10 @@ pub fn run_benchmarks(names: &[String], paths: &Paths) -> Result<PathBuf, String
     );
     if all || names.iter().any(|n| n == "soil") {
         md.push_str(&soil_bench(paths)?);
+    }
+    if all || names.iter().any(|n| n == "water") {
+        md.push('\n');
+        md.push_str(&water_bench(paths)?);
     }
     if all || names.iter().any(|n| n == "fos") {
         md.push('\n');
