@@ -219,7 +219,11 @@ pub fn run_with(
     let mut breakdown = None;
     let mut io_error = None;
     let mut ramp_progress = Progress::new(&format!("{name} (gravity ramp)"), opts.quiet);
-    if let Err(b) = sim.settle_under_gravity(|t, end| ramp_progress.update(t, end, 0)) {
+    let mut ramp_steps = 0;
+    if let Err(b) = sim.settle_under_gravity(|t, end| {
+        ramp_steps += 1;
+        ramp_progress.update(t, end, ramp_steps)
+    }) {
         breakdown = Some(b);
     }
     ramp_progress.finish();
