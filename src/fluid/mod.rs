@@ -291,24 +291,6 @@ impl FluidStage {
                 }
             })
             .collect();
-        // a wall particle is an unknown when it touches water inside the fluid, at p = 0 when it
-        // touches only free-surface water (a wall above the water line), else left out
-        for b in nw..n_nodes {
-            let mut touches = false;
-            for &j in nl.of(b) {
-                match nodes[j as usize] {
-                    Node::Unknown if (j as usize) < nw => {
-                        nodes[b] = Node::Unknown;
-                        break;
-                    }
-                    _ if (j as usize) < nw => touches = true,
-                    _ => {}
-                }
-            }
-            if touches && nodes[b] == Node::Excluded {
-                nodes[b] = Node::Fixed(0.0);
-            }
-        }
         let up = -g.try_normalize(0.0).unwrap_or(Vector2::new(0.0, -1.0));
         free_surface::anchor_components(&mut nodes, &nl, |n| nodes_x[n].dot(&up), |n| n < nw);
         for (i, fs) in water.free_surface.iter_mut().enumerate() {
@@ -328,6 +310,10 @@ impl FluidStage {
             .filter(|&i| !near_surface[i])
             .map(|i| (water.density[i] / rho0 - 1.0).abs())
             .fold(0.0, f64::max);
+        if std::env::var("DBG").is_ok() && density_error > self.max_density_error && density_error > 0.01 {
+            let i = (0..nw).filter(|&i| !near_surface[i]).max_by(|&a, &b| (water.density[a] / rho0 - 1.0).abs().total_cmp(&(water.density[b] / rho0 - 1.0).abs())).unwrap();
+            eprintln!("DBG dens {:.4} at ({:.4},{:.4}) rho={:.1} divr={:.3} nb={} walls={}", density_error, nodes_x[i].x, nodes_x[i].y, water.density[i], geometry[i].div_r, nl.of(i).len(), nl.of(i).iter().filter(|&&j| j as usize >= nw).count());
+        }
         self.max_density_error = self.max_density_error.max(density_error);
 
         // predictor: gravity and Morris et al. (1997) laminar viscosity
@@ -379,43 +365,35 @@ impl FluidStage {
             }
         };
         let pair_c = 8.0 * mass / (4.0 * rho0 * rho0);
+        let weight = mass * pair_c;
         let row_source: Vec<f64> = (0..n_nodes)
             .into_par_iter()
             .map(|i| {
                 if nodes[i] != Node::Unknown {
                     return 0.0;
                 }
-                if i >= nw {
-                    // wall row: the hydrostatic extension of the water pressure
-                    let mut s = 0.0;
-                    for &j in nl.of(i) {
-                        let j = j as usize;
-                        if nodes[j] != Node::Excluded {
-                            let x_ij = nodes_x[i] - nodes_x[j];
-                            let f = pair_factor(&kernel, x_ij.norm(), e2);
-                            s += pair_c * f * rho0 * g.dot(&x_ij);
-                        }
-                    }
-                    return -mass * s;
-                }
                 let vi = velocity_of(i);
                 let mut div = 0.0;
+                // Neumann flux of the walls: Σ_b w_ib F_ib ρ0 g·x_ib (see the module documentation)
+                let mut wall_flux = 0.0;
                 for &j in nl.of(i) {
                     let j = j as usize;
                     let x_ij = nodes_x[i] - nodes_x[j];
                     let r = x_ij.norm();
                     div += vol * (velocity_of(j) - vi).dot(&kernel.grad(&x_ij, r));
+                    if j >= nw {
+                        wall_flux += weight * pair_factor(&kernel, r, e2) * rho0 * g.dot(&x_ij);
+                    }
                 }
                 let mut s = div / dt;
                 if gamma > 0.0 {
                     s += gamma * (rho0 - water.density[i]) / (rho0 * dt * dt);
                 }
-                -mass * s
+                -mass * s + wall_flux
             })
             .collect();
         let t2 = Instant::now();
 
-        let weight = mass * pair_c;
         let system =
             shao_lo2003_ppe::assemble(&nodes_x, &nl, &kernel, &nodes, &row_source, |_, _| weight)
                 .map_err(FluidError::Solver)?;
@@ -477,33 +455,60 @@ impl FluidStage {
         system.scatter(&nodes, &x, &mut node_pressure);
         let t4 = Instant::now();
 
-        // corrector, positions, shifting, wall guard
+        // wall pressure: Adami, Hu & Adams (2012) from the new water pressures
+        let wall_pressure: Vec<f64> = (nw..n_nodes)
+            .into_par_iter()
+            .map(|b| {
+                let (mut num, mut den) = (0.0, 0.0);
+                for &f in nl.of(b) {
+                    let f = f as usize;
+                    if f >= nw {
+                        continue;
+                    }
+                    let x_bf = nodes_x[b] - nodes_x[f];
+                    let w = kernel.w(x_bf.norm());
+                    num += (node_pressure[f] + rho0 * g.dot(&x_bf)) * w;
+                    den += w;
+                }
+                if den > 0.0 {
+                    num / den
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let adami = std::env::var("WALLP").map(|v| v == "adami").unwrap_or(false);
+
+        // corrector, positions, shifting, no-penetration backstop
         let shifting = self.options.shifting;
         let a_shift = self.options.shifting_coefficient;
         let h = kernel.h;
-        let updated: Vec<(Vector2<f64>, Vector2<f64>, bool)> = (0..nw)
+        let updated: Vec<(Vector2<f64>, Vector2<f64>, f64, bool)> = (0..nw)
             .into_par_iter()
             .map(|i| {
                 let mut grad_p = Vector2::zeros();
+                let p_i = node_pressure[i];
                 for &j in nl.of(i) {
                     let j = j as usize;
                     let x_ij = nodes_x[i] - nodes_x[j];
                     let r = x_ij.norm();
                     let p_j = if j < nw {
                         node_pressure[j]
+                    } else if adami {
+                        wall_pressure[j - nw]
                     } else {
-                        // the wall as the hydrostatic mirror of particle i
-                        node_pressure[i] - rho0 * g.dot(&x_ij)
+                        p_i - rho0 * g.dot(&x_ij)
                     };
-                    grad_p += kernel.grad(&x_ij, r) * (vol * (p_j - node_pressure[i]));
+                    grad_p += kernel.grad(&x_ij, r) * (vol * (p_j - p_i));
                 }
                 let mut v = v_star[i] - geometry[i].correction * grad_p * (dt / rho0);
+                let accel = (v - water.velocity[i]).norm() / dt;
                 let mut x = nodes_x[i] + v * dt;
                 if shifting {
                     let d = a_shift * h * v.norm() * dt;
                     x += lind2012_shifting::shift(&geometry[i].grad_c, d, near_surface[i], dx);
                 }
-                // wall guard: back onto the face of any wall particle it went behind
+                // backstop: a particle that would end behind a wall face is reflected
                 let mut hit = false;
                 for &j in nl.of(i) {
                     let j = j as usize;
@@ -514,27 +519,27 @@ impl FluidStage {
                     let n = walls.normal[b];
                     let s = n.dot(&(x - walls.position[b])) - walls.face_distance[b];
                     if s < 0.0 {
-                        x -= n * s;
+                        x -= n * (2.0 * s);
                         let vn = v.dot(&n);
                         if vn < 0.0 {
-                            v -= n * vn;
+                            v -= n * (2.0 * vn);
                         }
                         hit = true;
                     }
                 }
-                (x, v, hit)
+                (x, v, accel, hit)
             })
             .collect();
         let mut amax: f64 = 0.0;
-        for (i, (x, v, hit)) in updated.into_iter().enumerate() {
-            amax = amax.max((v - water.velocity[i]).norm() / dt);
+        for (i, (x, v, accel, hit)) in updated.into_iter().enumerate() {
+            amax = amax.max(accel);
             water.position[i] = x;
             water.velocity[i] = v;
             self.wall_guard_hits += u64::from(hit);
         }
         self.max_acceleration = amax;
         water.pressure.copy_from_slice(&node_pressure[..nw]);
-        self.wall_pressure.copy_from_slice(&node_pressure[nw..]);
+        self.wall_pressure = wall_pressure;
         let t5 = Instant::now();
         let tm = &mut self.timers;
         tm.neighbours += (t1 - t0).as_secs_f64();
