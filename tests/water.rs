@@ -146,7 +146,6 @@ fn manufactured_poisson_problem_converges_to_the_laplacian_floor() {
 }
 
 #[test]
-#[ignore = "fails today: after 2 s max |p - rho g d| = 0.046 rho g H (limit 0.03), max speed 0.026 sqrt(gH) (limit 0.01)"]
 fn hydrostatic_tank_stays_at_rest_with_hydrostatic_pressure() {
     let mut sim = Simulation::new(common::shipped("hydrostatic_tank", &[])).unwrap();
     let n0 = sim.water.len();
@@ -217,5 +216,6 @@ fn martin_moyce_front_at_coarse_spacing() {
         assert!(*e < 0.10, "front error {e} at T = {t}");
     }
     // the incompressibility check, max |ρ/ρ0 − 1| < 1% over interior particles, fails
-    // today (0.34: the wall guard parks particles on the wall face); reported, not asserted
+    // today (about 0.08, at the toe of the surge next to the floor, where the free-surface test
+    // does not flag the corner particles); reported, not asserted
 }

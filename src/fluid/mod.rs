@@ -20,30 +20,40 @@
 //!    exactly);
 //! 6. x^{n+1} = x^n + Δt v^{n+1}, then Lind et al. (2012) shifting ([`lind2012_shifting`]) from
 //!    ∇C at x^n;
-//! 7. wall guard: a particle found behind the face of a neighbouring wall particle is put back on
-//!    the face and loses its velocity into the wall (a safety net; the wall pressure below
-//!    normally stops the water a fraction of a spacing in front of the face).
+//! 7. no-penetration backstop: a particle that would end behind the face of a neighbouring wall
+//!    particle is reflected (position mirrored about the face, normal velocity reversed) and
+//!    counted in `wall_guard_hits`; the wall pressure below normally keeps water off the face,
+//!    so this should rarely act (it is not the wall treatment).
 //!
-//! Walls (the soil's `WallSet`, volume dx², mass ρ0 dx²): a wall particle that touches a water
-//! particle inside the fluid is a pressure unknown with its own row of the same weighted graph
-//! Laplacian (so A stays symmetric and an M-matrix); one touching only free-surface water (above
-//! the water line) is held at p = 0; the rest are left out (a homogeneous Neumann condition).
-//! In the divergence a wall particle moves as water at rest would after the predictor,
-//! v*_b = g Δt (its final velocity g Δt − Δt ∇p/ρ0 is zero under hydrostatic pressure), so water
-//! moving into a wall is compressed and its pressure rises; a wall row asks for the hydrostatic
-//! extension of the water pressure, L_b(p) = Σ_j c_bj ρ0 g·x_bj, which the linear hydrostatic
-//! field satisfies exactly on any truncated support — hydrostatic rest is then an exact discrete
-//! solution. In the corrector a water particle i sees a wall particle b at the hydrostatic mirror
-//! of its own pressure, p_i + ρ0 g·(x_b − x_i) (the pairwise form of the wall pressure of Adami,
-//! Hu & Adams 2012, J. Comput. Phys. 231:7057, for a wall at rest): the solved wall pressures are
-//! smoother than the water's (whose free surface is held at p = 0 on the particle centres), and
-//! using them directly pushed the water near the top of a side wall away from it until the tank
-//! went unstable. Pressure on the free surface is zero; every connected body of water keeps at
-//! least one such particle.
+//! Walls (the soil's `WallSet`, volume dx², mass ρ0 dx²) are a Neumann condition for the
+//! pressure, ∂p/∂n = ρ0 g·n for walls at rest: they are not unknowns of the PPE. A wall
+//! neighbour b of water row i enters the Laplacian with the hydrostatic mirror of p_i,
+//! p_b = p_i − ρ0 g·x_ib, so its pair term w_ib(−F_ib)(p_i − p_b) = w_ib(−F_ib) ρ0 g·x_ib is
+//! known and moves to the right-hand side (the gravity flux through the wall). The matrix is the
+//! water's own weighted graph Laplacian (symmetric, an M-matrix), and the linear hydrostatic
+//! field is an exact discrete solution on any truncated support. In the divergence a wall
+//! particle moves as water at rest would after the predictor, v*_b = g Δt, so water moving into
+//! a wall is compressed and its pressure rises: the Neumann wall lets no pressure flux out of
+//! the water, so that rise pushes the water away from the wall through the water–water pressure
+//! gradient. The corrector uses the same mirror pressure for wall neighbours (consistent with the
+//! PPE; with the kernel-gradient correction it reads the hydrostatic gradient exactly next to a
+//! wall). Adami, Hu & Adams (2012), J. Comput. Phys. 231:7057, wall pressures interpolated from
+//! the new water pressures, p_w = Σ_f [p_f + ρ0 g·(x_w − x_f)] W_wf / Σ_f W_wf, are kept in
+//! `wall_pressure` for output; used in the corrector instead of the mirror they lower the wall's
+//! pressure next to a compressed particle (p_w below the mirror of p_i), which pulled water onto
+//! the wall: the 1 m × 2 m dam break went unstable at 0.4 s and lost a particle (measured).
+//! Pressure on the free surface is zero; every connected body of water keeps at least one such
+//! particle.
+//!
+//! Source term: the cases use the `blend` source, ∇·v*/Δt + 0.1 (ρ0 − ρ)/(ρ0 Δt²): with the
+//! velocity divergence alone the density drifts without restoring force (the hydrostatic tank's
+//! layers below the surface expanded by 6% in 0.6 s and its pressure error reached 0.2 ρgH at
+//! 2 s; with the blend 0.022 ρgH).
 //!
 //! Time step (no sound speed): Δt = min(CFL h/|v|_max, 0.1 √(h/|a|_max), 0.125 h²/ν), with
-//! |a|_max the largest acceleration of the last step (at least |g|). (With 0.25, as the soil
-//! uses, the hydrostatic tank went unstable after 1.5 s.)
+//! |a|_max the largest explicit (body force and viscous) acceleration of the last step, at least
+//! |g|; the pressure is implicit and does not limit Δt (counting it, pressure spikes at the toe
+//! of the 1 m × 2 m dam break took the run from 452 to 525 steps and its front 2% further back).
 
 pub mod bench;
 pub mod free_surface;
@@ -100,7 +110,7 @@ pub struct FluidTimers {
     pub assemble: f64,
     /// CG (or direct) solve.
     pub solve: f64,
-    /// Corrector, positions, shifting, wall guard.
+    /// Corrector, positions, shifting, backstop.
     pub correct: f64,
 }
 
@@ -139,18 +149,19 @@ pub struct FluidStage {
     pub options: FluidNumerics,
     /// Σ_j W_ij of a particle with full support on the initial lattice (density normalisation).
     lattice_sum: f64,
-    /// Pressure of every wall particle (0 where no water is near).
+    /// Pressure of every wall particle (Adami et al. 2012 from the new water pressures; 0 where no
+    /// water is near). For output: the corrector uses the hydrostatic mirror.
     pub wall_pressure: Vec<f64>,
     workspace: CgWorkspace,
     ic0: Option<Ic0>,
     pub stats: SolveStats,
     pub timers: FluidTimers,
-    /// Largest acceleration of the last step.
+    /// Largest explicit (body force and viscous) acceleration of the last step.
     pub max_acceleration: f64,
     /// Largest |ρ/ρ0 − 1| over interior particles (not on the free surface nor next to it),
     /// over all steps.
     pub max_density_error: f64,
-    /// Water particles the wall guard had to put back (over the run).
+    /// Water particles the no-penetration backstop had to reflect (over the run).
     pub wall_guard_hits: u64,
 }
 
@@ -310,10 +321,6 @@ impl FluidStage {
             .filter(|&i| !near_surface[i])
             .map(|i| (water.density[i] / rho0 - 1.0).abs())
             .fold(0.0, f64::max);
-        if std::env::var("DBG").is_ok() && density_error > self.max_density_error && density_error > 0.01 {
-            let i = (0..nw).filter(|&i| !near_surface[i]).max_by(|&a, &b| (water.density[a] / rho0 - 1.0).abs().total_cmp(&(water.density[b] / rho0 - 1.0).abs())).unwrap();
-            eprintln!("DBG dens {:.4} at ({:.4},{:.4}) rho={:.1} divr={:.3} nb={} walls={}", density_error, nodes_x[i].x, nodes_x[i].y, water.density[i], geometry[i].div_r, nl.of(i).len(), nl.of(i).iter().filter(|&&j| j as usize >= nw).count());
-        }
         self.max_density_error = self.max_density_error.max(density_error);
 
         // predictor: gravity and Morris et al. (1997) laminar viscosity
@@ -455,7 +462,7 @@ impl FluidStage {
         system.scatter(&nodes, &x, &mut node_pressure);
         let t4 = Instant::now();
 
-        // wall pressure: Adami, Hu & Adams (2012) from the new water pressures
+        // wall pressure for output: Adami, Hu & Adams (2012) from the new water pressures
         let wall_pressure: Vec<f64> = (nw..n_nodes)
             .into_par_iter()
             .map(|b| {
@@ -477,7 +484,6 @@ impl FluidStage {
                 }
             })
             .collect();
-        let adami = std::env::var("WALLP").map(|v| v == "adami").unwrap_or(false);
 
         // corrector, positions, shifting, no-penetration backstop
         let shifting = self.options.shifting;
@@ -494,15 +500,15 @@ impl FluidStage {
                     let r = x_ij.norm();
                     let p_j = if j < nw {
                         node_pressure[j]
-                    } else if adami {
-                        wall_pressure[j - nw]
                     } else {
+                        // the wall as the hydrostatic mirror of particle i (Neumann condition)
                         p_i - rho0 * g.dot(&x_ij)
                     };
                     grad_p += kernel.grad(&x_ij, r) * (vol * (p_j - p_i));
                 }
                 let mut v = v_star[i] - geometry[i].correction * grad_p * (dt / rho0);
-                let accel = (v - water.velocity[i]).norm() / dt;
+                // the explicit (body force and viscous) acceleration; the pressure is implicit
+                let accel = (v_star[i] - water.velocity[i]).norm() / dt;
                 let mut x = nodes_x[i] + v * dt;
                 if shifting {
                     let d = a_shift * h * v.norm() * dt;
