@@ -178,7 +178,10 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
     for n in [10u32, 20, 40] {
         let scene = Scene::load(
             &paths.case("dam_break_martin_moyce"),
-            &[format!("numerics.spacing={}", a / n as f64), "time.end=0.16".into()],
+            &[
+                format!("numerics.spacing={}", a / n as f64),
+                "time.end=0.16".into(),
+            ],
         )
         .map_err(|e| e.to_string())?;
         let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
@@ -213,7 +216,10 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
     for warm in [true, false] {
         let scene = Scene::load(
             &paths.case("dam_break_martin_moyce"),
-            &["time.end=0.16".into(), format!("numerics.fluid.warm_start={warm}")],
+            &[
+                "time.end=0.16".into(),
+                format!("numerics.fluid.warm_start={warm}"),
+            ],
         )
         .map_err(|e| e.to_string())?;
         let b = bench::run(Simulation::new(scene).map_err(|e| e.to_string())?)

@@ -23,6 +23,8 @@ pub struct RampReport {
     /// soil at rest shows decaying increments, a failing one steady (or growing) ones.
     pub third_quarter_displacement_m: f64,
     pub last_quarter_displacement_m: f64,
+    /// Mean particle displacement over the last quarter of the settling time.
+    pub last_quarter_mean_displacement_m: f64,
 }
 
 /// σ_yy = −g Σ ρ dz over the soil above each particle in its lattice column (half its own
@@ -171,6 +173,12 @@ impl Simulation {
             max_displacement_m: self.max_displacement(),
             third_quarter_displacement_m: moved(&marks[1], &marks[0]),
             last_quarter_displacement_m: moved(&marks[2], &marks[1]),
+            last_quarter_mean_displacement_m: marks[2]
+                .iter()
+                .zip(&marks[1])
+                .map(|(x, y)| (x - y).norm())
+                .sum::<f64>()
+                / marks[2].len().max(1) as f64,
         });
         Ok(())
     }

@@ -3,16 +3,21 @@
 //! finite-element version), tan φ_F = tan φ / F, c_F = c / F, found by bisection.
 //!
 //! Each trial starts stress-free and brings the soil to rest with the `gravity_ramp` start
-//! (gravity ramped over 2 T1 with velocity damping, held for 4 T1; T1 the fundamental shear
-//! period). Failure criterion: the soil has not come to rest, i.e. the largest particle
-//! displacement over the last quarter of the hold exceeds 10⁻⁴ H (H the slope height) and is
-//! at least half of that over the third quarter (damped motion of a soil at rest decays by
-//! e^(−2π) ≈ 0.002 per quarter; a failing slope slides at a steady damped speed). F < 1
+//! (gravity ramped over 2 T1 with velocity damping ζ = 2π/T1, held for 4 T1; T1 = 4H/c_s the
+//! fundamental shear period). Failure criterion: the soil has not come to rest, i.e. its kinetic
+//! energy at the end of the hold is still above 1% of its peak during the ramp. (A soil at rest
+//! loses its kinetic energy by e^(−2ζt) under the damping: 10⁻⁵–10⁻³ of the peak in the runs
+//! here; a failing slope slides on at a steady damped speed: 2·10⁻² and more. The largest
+//! particle displacement over the last quarter of the hold, also reported, is not a usable
+//! criterion: a few jittering surface particles of a slope at rest move as far.) F < 1
 //! strengthens the soil, so the bracket reaches below 1 for slopes that fail under gravity.
 
 use crate::integrate::Simulation;
 use crate::scene::{InitialStress, MaterialSpec, Scene};
 use serde::Serialize;
+
+/// Kinetic energy at the end of the hold, relative to its peak, above which a trial has failed.
+pub const AT_REST_KINETIC_ENERGY: f64 = 0.01;
 
 /// A soil particle's initial position and its plastic strain in a failing trial.
 pub type BandPoint = ([f64; 2], f64);
@@ -25,6 +30,10 @@ pub struct Trial {
     pub max_displacement_m: f64,
     pub third_quarter_displacement_m: f64,
     pub last_quarter_displacement_m: f64,
+    /// Kinetic energy at the end of the hold over its peak during the ramp.
+    pub kinetic_energy_ratio: f64,
+    /// Mean particle displacement over the last quarter of the hold.
+    pub last_quarter_mean_displacement_m: f64,
 }
 
 /// The strength-reduction factor of safety and the slip band of the first failing trial.
@@ -100,12 +109,9 @@ pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), String> 
         *settle_time = Some(4.0 * 4.0 * (slope_height(&probe) + probe.spacing()) / c_s);
     }
     let mut sim = Simulation::new(s).map_err(|e| e.to_string())?;
-    let height = slope_height(&sim);
     let broke = sim.ramp_gravity(|_, _| {}).err();
     let r = sim.ramp.ok_or("the trial did not settle")?;
-    let failed = broke.is_some()
-        || (r.last_quarter_displacement_m > 1e-4 * height
-            && r.last_quarter_displacement_m >= 0.5 * r.third_quarter_displacement_m);
+    let failed = broke.is_some() || r.kinetic_energy_ratio > AT_REST_KINETIC_ENERGY;
     Ok((
         Trial {
             factor,
@@ -113,6 +119,8 @@ pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), String> 
             max_displacement_m: r.max_displacement_m,
             third_quarter_displacement_m: r.third_quarter_displacement_m,
             last_quarter_displacement_m: r.last_quarter_displacement_m,
+            kinetic_energy_ratio: r.kinetic_energy_ratio,
+            last_quarter_mean_displacement_m: r.last_quarter_mean_displacement_m,
         },
         sim,
     ))

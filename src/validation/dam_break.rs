@@ -97,14 +97,18 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         false,
     )
     .map_err(|e| e.to_string())?;
-    sec.figures.push((format!("figures/{file}"), "Surge front Z(T)".into()));
+    sec.figures
+        .push((format!("figures/{file}"), "Surge front Z(T)".into()));
     sec.text.push(rows.join("\n"));
 
     // Buchner (2002) P1
     let p1 = read_xy_csv(&paths.data("buchner_2002_pressure_p1.csv"))?;
     let dx = if quick { 0.02 } else { 0.01 };
-    let scene = Scene::load(&paths.case("dam_break_tank"), &[format!("numerics.spacing={dx}")])
-        .map_err(|e| e.to_string())?;
+    let scene = Scene::load(
+        &paths.case("dam_break_tank"),
+        &[format!("numerics.spacing={dx}")],
+    )
+    .map_err(|e| e.to_string())?;
     let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
     match wall_pressure(sim, 0.6, [3.22, 0.16], 0.002, &p1) {
         Ok(w) => {
@@ -112,7 +116,10 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
                 name: format!("Buchner P1 pressure, dx = {dx} m"),
                 reference: "Buchner 2002".into(),
                 metric: "RMS of p/(ρgH)".into(),
-                value: format!("{:.3} (peak {:.2} at t* = {:.2})", w.rms, w.peak.1, w.peak.0),
+                value: format!(
+                    "{:.3} (peak {:.2} at t* = {:.2})",
+                    w.rms, w.peak.1, w.peak.0
+                ),
                 tolerance: "—".into(),
                 pass: None,
             });

@@ -66,8 +66,8 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
     sec.text.push(
         "Bishop: simplified method, circular slips, grid-and-refinement search of the centre \
          (`src/stability/bishop.rs`). SRM: tan φ and c divided by F, each trial brought to rest by \
-         the gravity ramp; failed when the displacement over the last quarter of the hold exceeds \
-         1e-4 H and half that of the third quarter; bisection to 2% (`src/stability/srm.rs`). \
+         the gravity ramp; failed when its kinetic energy at the end of the hold is still above 1% of \
+         its peak during the ramp; bisection to 2% (`src/stability/srm.rs`). \
          Slip band: particles whose plastic strain exceeds a tenth of its maximum in the failing \
          trial nearest to F, drawn in the initial configuration."
             .into(),

@@ -41,16 +41,16 @@ const SLOPES: [Slope; 4] = [
         title: "Slope 3 (45° on a foundation)",
         face_height: 10.0,
         expected_to_fail: true,
-        figure_times: &[2.0, 5.0, 10.0, 20.0, 60.0],
-        quick_end: 10.0,
+        figure_times: &[2.0, 4.0, 6.0, 10.0, 20.0, 60.0],
+        quick_end: 6.0,
     },
     Slope {
         case: "thesis_slope3_foundation_2to1",
         title: "Slope 3, 2:1 variant",
         face_height: 10.0,
         expected_to_fail: false,
-        figure_times: &[10.0, 60.0],
-        quick_end: 10.0,
+        figure_times: &[6.0, 60.0],
+        quick_end: 6.0,
     },
 ];
 
