@@ -42,8 +42,9 @@ pub struct SrmResult {
     pub fos: f64,
     /// Bracket [stable, failing] at the end of the bisection.
     pub bracket: [f64; 2],
-    /// Where the slip band (plastic strain above a tenth of its maximum) meets the ground
-    /// surface: crest side and toe side, in the initial configuration.
+    /// Where the slip band (plastic strain above a tenth of its maximum, in particles that moved
+    /// more than a tenth of the largest displacement) meets the ground surface: crest side and
+    /// toe side, in the initial configuration.
     pub entry: [f64; 2],
     pub exit: [f64; 2],
     pub trials: Vec<Trial>,
@@ -206,10 +207,22 @@ fn slip_band(sim: &Simulation) -> ([f64; 2], [f64; 2], Vec<BandPoint>) {
         let t = top.entry(column(p[0])).or_insert(f64::NEG_INFINITY);
         *t = p[1].max(*t);
     }
+    // band particles at the surface that belong to the moving mass (plastic corners that do not
+    // move, e.g. against a wall, are not where the slip surface comes out)
+    let moved: Vec<f64> = soil
+        .position
+        .iter()
+        .zip(&soil.initial_position)
+        .map(|(x, x0)| (x - x0).norm())
+        .collect();
+    let moved_max = moved.iter().copied().fold(0.0, f64::max);
     let near_surface: Vec<[f64; 2]> = band
         .iter()
-        .filter(|(p, e)| *e > 0.1 * pmax && p[1] >= top[&column(p[0])] - 1.5 * dx)
-        .map(|(p, _)| *p)
+        .zip(&moved)
+        .filter(|((p, e), &d)| {
+            *e > 0.1 * pmax && d > 0.1 * moved_max && p[1] >= top[&column(p[0])] - 1.5 * dx
+        })
+        .map(|((p, _), _)| *p)
         .collect();
     let entry = near_surface
         .iter()
