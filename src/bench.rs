@@ -185,12 +185,20 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
         )
         .map_err(|e| e.to_string())?;
         let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
-        let r = martin_moyce(sim, a, &reference, 0.3).map_err(|e| e.to_string())?;
-        md.push_str(&format!(
-            "| a/{n} | {} | {} | {:.2} | {:.3} | {:.3} |\n",
-            r.water_particles_start, r.steps, r.wall_time_s, r.comparison.rms, r.comparison.shift
-        ));
-        points.push((r.wall_time_s, r.comparison.rms));
+        match martin_moyce(sim, a, &reference, 0.3) {
+            Ok(r) => {
+                md.push_str(&format!(
+                    "| a/{n} | {} | {} | {:.2} | {:.3} | {:.3} |\n",
+                    r.water_particles_start,
+                    r.steps,
+                    r.wall_time_s,
+                    r.comparison.rms,
+                    r.comparison.shift
+                ));
+                points.push((r.wall_time_s, r.comparison.rms));
+            }
+            Err(e) => md.push_str(&format!("| a/{n} | — | — | — | stopped: {e} | — |\n")),
+        }
     }
     let file = "bench_water_error_vs_time.png";
     plot::line_chart(
@@ -222,17 +230,18 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
             ],
         )
         .map_err(|e| e.to_string())?;
-        let b = bench::run(Simulation::new(scene).map_err(|e| e.to_string())?)
-            .map_err(|e| e.to_string())?;
-        md.push_str(&format!(
-            "| {warm} | {} | {:.2} | {:.1} | {} | {:.0}% | {:.3e} |\n",
-            b.steps,
-            b.wall_time_s,
-            b.cg_iterations_mean,
-            b.cg_iterations_max,
-            100.0 * b.ppe_share,
-            b.particle_steps_per_s
-        ));
+        match bench::run(Simulation::new(scene).map_err(|e| e.to_string())?) {
+            Ok(b) => md.push_str(&format!(
+                "| {warm} | {} | {:.2} | {:.1} | {} | {:.0}% | {:.3e} |\n",
+                b.steps,
+                b.wall_time_s,
+                b.cg_iterations_mean,
+                b.cg_iterations_max,
+                100.0 * b.ppe_share,
+                b.particle_steps_per_s
+            )),
+            Err(e) => md.push_str(&format!("| {warm} | stopped: {e} | | | | | |\n")),
+        }
     }
     md.push_str(
         "\n### dam_break_1x2 (1 m × 2 m column, spacing 0.02 m, 0.5 s, 2 threads)\n\n\
