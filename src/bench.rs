@@ -142,14 +142,20 @@ pub fn fos_bench(paths: &Paths) -> Result<String, String> {
          | spacing (m) | soil particles | SRM F | bracket | trials | wall (s) | error vs 1.4 |\n|---|---|---|---|---|---|---|\n",
         b.fos
     );
-    for dx in [1.0, 0.5, 0.25] {
+    for dx in [0.5, 1.0 / 3.0, 0.25] {
         let scene = Scene::load(&paths.case(case), &[format!("numerics.spacing={dx}")])
             .map_err(|e| e.to_string())?;
         let particles = crate::particles::build_soil(&scene).0.len();
         let started = std::time::Instant::now();
-        let r = srm::strength_reduction(&scene, 0.02)?;
+        let r = match srm::strength_reduction(&scene, 0.02) {
+            Ok(r) => r,
+            Err(e) => {
+                md.push_str(&format!("| {dx:.3} | {particles} | {e} | | | | |\n"));
+                continue;
+            }
+        };
         md.push_str(&format!(
-            "| {dx} | {particles} | {:.3} | [{:.3}, {:.3}] | {} | {:.1} | {:+.1}% |\n",
+            "| {dx:.3} | {particles} | {:.3} | [{:.3}, {:.3}] | {} | {:.1} | {:+.1}% |\n",
             r.fos,
             r.bracket[0],
             r.bracket[1],
