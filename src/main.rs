@@ -87,6 +87,14 @@ fn set_threads(threads: Option<usize>) {
     }
 }
 
+/// Loads a case, or reports why not (exit code 2: bad input).
+fn load_scene(case: &Path, set: &[String]) -> Result<Scene, ExitCode> {
+    Scene::load(case, set).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(EXIT_BAD_INPUT)
+    })
+}
+
 fn default_out(case: &Path) -> PathBuf {
     let stem = case
         .file_stem()
@@ -145,12 +153,9 @@ fn main() -> ExitCode {
             quiet,
         } => {
             set_threads(threads);
-            let scene = match Scene::load(&case, &set) {
+            let scene = match load_scene(&case, &set) {
                 Ok(s) => s,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(EXIT_BAD_INPUT);
-                }
+                Err(code) => return code,
             };
             let opts = RunOptions {
                 out_dir: out.unwrap_or_else(|| default_out(&case)),
@@ -194,12 +199,9 @@ fn main() -> ExitCode {
             threads,
         } => {
             set_threads(threads);
-            let scene = match Scene::load(&case, &set) {
+            let scene = match load_scene(&case, &set) {
                 Ok(s) => s,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(EXIT_BAD_INPUT);
-                }
+                Err(code) => return code,
             };
             let answer = match method {
                 FosMethod::Bishop => fos_bishop(&scene),
