@@ -43,8 +43,9 @@ pub struct SrmResult {
     /// Bracket [stable, failing] at the end of the bisection.
     pub bracket: [f64; 2],
     /// Where the slip band (plastic strain above a tenth of its maximum, in particles that moved
-    /// more than a tenth of the largest displacement and are not sheared against a wall) meets
-    /// the ground surface: crest side and toe side, in the initial configuration.
+    /// more than a tenth of the largest displacement) meets the ground surface: crest side and
+    /// toe side, in the initial configuration. Caveat: soil sheared along a no-slip wall also
+    /// carries plastic strain and can pull the crest-side point towards that wall.
     pub entry: [f64; 2],
     pub exit: [f64; 2],
     pub trials: Vec<Trial>,
@@ -215,28 +216,12 @@ fn slip_band(sim: &Simulation) -> ([f64; 2], [f64; 2], Vec<BandPoint>) {
         .map(|(x, x0)| (x - x0).norm())
         .collect();
     let moved_max = moved.iter().copied().fold(0.0, f64::max);
-    // soil sheared against a wall is not the slip band
-    let wall_grid = crate::neighbours::CellGrid::new(&sim.walls.position, 1.5 * dx);
-    let next_to_wall: Vec<bool> = soil
-        .initial_position
-        .iter()
-        .map(|x| {
-            let mut near = false;
-            wall_grid.for_each_within(&sim.walls.position, x, 1.5 * dx, |_| near = true);
-            near
-        })
-        .collect();
-    let pmax = band
-        .iter()
-        .zip(&next_to_wall)
-        .filter(|(_, &w)| !w)
-        .map(|((_, e), _)| *e)
-        .fold(0.0, f64::max);
+    let pmax = soil.plastic_strain.iter().copied().fold(0.0, f64::max);
     let near_surface: Vec<[f64; 2]> = band
         .iter()
-        .zip(moved.iter().zip(&next_to_wall))
-        .filter(|((p, e), (&d, &w))| {
-            !w && *e > 0.1 * pmax && d > 0.1 * moved_max && p[1] >= top[&column(p[0])] - 1.5 * dx
+        .zip(&moved)
+        .filter(|((p, e), &d)| {
+            *e > 0.1 * pmax && d > 0.1 * moved_max && p[1] >= top[&column(p[0])] - 1.5 * dx
         })
         .map(|((p, _), _)| *p)
         .collect();
