@@ -17,6 +17,8 @@ struct Slope {
     /// Output times drawn for the stress-free run.
     figure_times: &'static [f64],
     quick_end: f64,
+    /// Spacing of the `--quick` run (the case's own when `None`).
+    quick_spacing: Option<f64>,
 }
 
 const SLOPES: [Slope; 4] = [
@@ -27,6 +29,7 @@ const SLOPES: [Slope; 4] = [
         expected_to_fail: true,
         figure_times: &[0.5, 1.0, 2.0],
         quick_end: 1.0,
+        quick_spacing: None,
     },
     Slope {
         case: "thesis_slope2_cohesive",
@@ -35,6 +38,7 @@ const SLOPES: [Slope; 4] = [
         expected_to_fail: true,
         figure_times: &[1.0, 2.0, 4.0, 8.0],
         quick_end: 3.0,
+        quick_spacing: None,
     },
     Slope {
         case: "thesis_slope3_foundation",
@@ -43,6 +47,7 @@ const SLOPES: [Slope; 4] = [
         expected_to_fail: true,
         figure_times: &[2.0, 4.0, 6.0, 10.0, 20.0, 60.0],
         quick_end: 6.0,
+        quick_spacing: Some(0.5),
     },
     Slope {
         case: "thesis_slope3_foundation_2to1",
@@ -51,6 +56,7 @@ const SLOPES: [Slope; 4] = [
         expected_to_fail: false,
         figure_times: &[6.0, 60.0],
         quick_end: 6.0,
+        quick_spacing: Some(0.5),
     },
 ];
 
@@ -67,7 +73,8 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
          (σ_yy = −Σρg dz over each lattice column, σ_xx = σ_zz = K0 σ_yy with Jaky's \
          K0 = 1 − sin φ: a level-ground state, not in equilibrium near the face). A slope counts \
          as failed when some particle has moved more than a tenth of the face height by the end \
-         time."
+         time. `--quick` runs slope 1 to 1 s, slope 2 to 3 s, and slope 3 and its 2:1 variant to \
+         6 s at 0.5 m spacing (the full run: the thesis's end times and spacings)."
             .into(),
     );
     let dir = paths.figures();
@@ -80,6 +87,9 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
             let mut overrides = vec![format!("initial_stress.kind=\"{start}\"")];
             if quick {
                 overrides.push(format!("time.end={}", slope.quick_end));
+                if let Some(dx) = slope.quick_spacing {
+                    overrides.push(format!("numerics.spacing={dx}"));
+                }
             }
             let scene =
                 Scene::load(&paths.case(slope.case), &overrides).map_err(|e| e.to_string())?;
