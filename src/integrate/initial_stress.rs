@@ -111,19 +111,11 @@ impl Simulation {
         Ok(())
     }
 
-    /// The ramp and settling of `settle_under_gravity`, leaving the settled state (velocities,
-    /// displacements and plastic strain of the settling) in place for inspection.
-    pub fn ramp_gravity(&mut self, mut on_step: impl FnMut(f64, f64)) -> Result<(), Breakdown> {
-        let InitialStress::GravityRamp {
-            ramp_time,
-            settle_time,
-            damping,
-        } = self.scene.case.initial_stress
-        else {
-            return Ok(());
-        };
+    /// T1 = 4H/c_s: the fundamental shear period of the soil body (H its height plus one
+    /// spacing, c_s the smallest shear-wave speed of its materials); infinite without soil.
+    pub fn fundamental_shear_period(&self) -> f64 {
         let Some(stage) = &self.soil_stage else {
-            return Ok(());
+            return f64::INFINITY;
         };
         let (lo, hi) = self
             .soil
@@ -138,7 +130,24 @@ impl Simulation {
             .iter()
             .map(|m| m.shear_wave_speed())
             .fold(f64::INFINITY, f64::min);
-        let period = 4.0 * height / c_s;
+        4.0 * height / c_s
+    }
+
+    /// The ramp and settling of `settle_under_gravity`, leaving the settled state (velocities,
+    /// displacements and plastic strain of the settling) in place for inspection.
+    pub fn ramp_gravity(&mut self, mut on_step: impl FnMut(f64, f64)) -> Result<(), Breakdown> {
+        let InitialStress::GravityRamp {
+            ramp_time,
+            settle_time,
+            damping,
+        } = self.scene.case.initial_stress
+        else {
+            return Ok(());
+        };
+        if self.soil_stage.is_none() {
+            return Ok(());
+        }
+        let period = self.fundamental_shear_period();
         let ramp = ramp_time.unwrap_or(2.0 * period);
         let settle = settle_time.unwrap_or(2.0 * period);
         self.damping = damping.unwrap_or(2.0 * std::f64::consts::PI / period);

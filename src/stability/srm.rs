@@ -83,34 +83,18 @@ pub fn reduced(scene: &Scene, factor: f64) -> Scene {
     s
 }
 
-/// Height of the soil (m): its highest minus its lowest particle.
-fn slope_height(sim: &Simulation) -> f64 {
-    let ys = sim.soil.position.iter().map(|p| p.y);
-    let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| {
-        (l.min(y), h.max(y))
-    });
-    hi - lo
-}
-
 /// Runs one trial at `factor`.
 pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), String> {
-    let mut s = reduced(scene, factor);
-    let probe = Simulation::new(s.clone()).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::new(reduced(scene, factor)).map_err(|e| e.to_string())?;
+    let period = sim.fundamental_shear_period();
     if let InitialStress::GravityRamp {
         settle_time: settle_time @ None,
         ..
-    } = &mut s.case.initial_stress
+    } = &mut sim.scene.case.initial_stress
     {
-        // twice the default hold: the criterion compares its last two quarters
-        let c_s = probe.soil_stage.as_ref().map_or(1.0, |st| {
-            st.materials
-                .iter()
-                .map(|m| m.shear_wave_speed())
-                .fold(f64::INFINITY, f64::min)
-        });
-        *settle_time = Some(4.0 * 4.0 * (slope_height(&probe) + probe.spacing()) / c_s);
+        // twice the default hold: the criterion compares the end with the ramp's peak
+        *settle_time = Some(4.0 * period);
     }
-    let mut sim = Simulation::new(s).map_err(|e| e.to_string())?;
     let broke = sim.ramp_gravity(|_, _| {}).err();
     let r = sim.ramp.ok_or("the trial did not settle")?;
     let failed = broke.is_some() || r.kinetic_energy_ratio > AT_REST_KINETIC_ENERGY;
