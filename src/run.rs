@@ -264,13 +264,18 @@ pub fn run_with(
                         break;
                     }
                 }
-                next_probe += probe_dt;
+                // probes sample at the first step end at or after each probe time (the CSV
+                // carries the actual time); they do not shorten steps as frames do, which on
+                // the 1 m × 2 m dam break cost a third more steps
+                while next_probe <= sim.time + 1e-12 * end {
+                    next_probe += probe_dt;
+                }
             }
             sim.timers.output += t_out.elapsed().as_secs_f64();
             if sim.time >= end * (1.0 - 1e-12) || sim.steps >= max_steps {
                 break;
             }
-            let stop = next_frame.min(next_probe).min(end);
+            let stop = next_frame.min(end);
             if let Err(b) = sim.step(stop) {
                 breakdown = Some(b);
                 break;

@@ -63,7 +63,9 @@ pub mod validation;
 
 use crate::boundary;
 use crate::kernel::Kernel;
-use crate::linsolve::{cholesky_solve, CgOptions, CgWorkspace, Ic0, LinsolveError, Preconditioner};
+use crate::linsolve::{
+    cholesky_solve, CgOptions, CgWorkspace, Ic0, LinsolveError, Preconditioner, MIC0_RELAXATION,
+};
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::particles::{FluidSet, WallSet};
 use crate::scene::{FluidNumerics, PpeSolver, PpeSource, Slip, WaterMaterial};
@@ -165,6 +167,19 @@ pub struct FluidStage {
     pub wall_guard_hits: u64,
 }
 
+/// Kernel quantities of one water–node neighbour pair (i, j), computed once per step and read
+/// by every sweep of the step.
+#[derive(Clone, Copy)]
+struct PairKernel {
+    /// x_i − x_j.
+    x_ij: Vector2<f64>,
+    w: f64,
+    /// ∇_i W_ij.
+    grad: Vector2<f64>,
+    /// F_ij of the Shao–Lo Laplacian ([`pair_factor`]).
+    f: f64,
+}
+
 /// Per-particle geometry at the start of a step.
 #[derive(Clone, Copy, Default)]
 struct Geometry {
@@ -244,12 +259,39 @@ impl FluidStage {
             .copied()
             .collect();
         let n_nodes = nodes_x.len();
-        let radius = self.kernel.support();
-        let grid = CellGrid::new(&nodes_x, radius);
-        let nl = NeighbourList::build(&nodes_x, &grid, &nodes_x, radius, true);
+        let kernel = self.kernel;
+        let e2 = shao_lo2003_ppe::eta2(&kernel);
+        // only the water asks for neighbours (water and walls): wall–wall pairs are never used
+        let grid = CellGrid::new(&nodes_x, kernel.support());
+        let nl = NeighbourList::build(&water.position, &grid, &nodes_x, kernel.support(), true);
+        let mut row_of_pair = Vec::with_capacity(nl.targets.len());
+        for i in 0..nw {
+            row_of_pair.resize(nl.start[i + 1] as usize, i as u32);
+        }
+        let pairs: Vec<PairKernel> = row_of_pair
+            .par_iter()
+            .zip(&nl.targets)
+            .map(|(&i, &j)| {
+                let x_ij = nodes_x[i as usize] - nodes_x[j as usize];
+                let r = x_ij.norm();
+                PairKernel {
+                    x_ij,
+                    w: kernel.w(r),
+                    grad: kernel.grad(&x_ij, r),
+                    f: pair_factor(&kernel, r, e2),
+                }
+            })
+            .collect();
+        // the neighbours j of water particle i with their pair data
+        let row = |i: usize| {
+            let range = nl.start[i] as usize..nl.start[i + 1] as usize;
+            nl.targets[range.clone()]
+                .iter()
+                .map(|&j| j as usize)
+                .zip(&pairs[range])
+        };
         let t1 = Instant::now();
 
-        let kernel = self.kernel;
         let dx = self.spacing;
         let vol = dx * dx;
         let rho0 = self.rest_density;
@@ -262,18 +304,14 @@ impl FluidStage {
                     ..Geometry::default()
                 };
                 let mut m = Matrix2::zeros();
-                for &j in nl.of(i) {
-                    let x_ij = nodes_x[i] - nodes_x[j as usize];
-                    let r = x_ij.norm();
-                    let w = kernel.w(r);
-                    let grad = kernel.grad(&x_ij, r);
-                    m -= x_ij * grad.transpose() * vol;
-                    geo.kernel_sum += w;
-                    geo.div_r -= vol * x_ij.dot(&grad);
+                for (_, pk) in row(i) {
+                    m -= pk.x_ij * pk.grad.transpose() * vol;
+                    geo.kernel_sum += pk.w;
+                    geo.div_r -= vol * pk.x_ij.dot(&pk.grad);
                     let pairing = 1.0
                         + lind2012_shifting::PAIRING_R
-                            * (w / w_dx).powi(lind2012_shifting::PAIRING_N);
-                    geo.grad_c += grad * (vol * pairing);
+                            * (pk.w / w_dx).powi(lind2012_shifting::PAIRING_N);
+                    geo.grad_c += pk.grad * (vol * pairing);
                 }
                 // a near-singular matrix (a lone particle or a thin jet): no correction
                 geo.correction = match m.try_inverse() {
@@ -291,14 +329,12 @@ impl FluidStage {
         let threshold = self.options.free_surface_threshold;
         let mut nodes: Vec<Node> = (0..n_nodes)
             .map(|n| {
-                if n < nw {
-                    if geometry[n].div_r < threshold {
-                        Node::Fixed(0.0)
-                    } else {
-                        Node::Unknown
-                    }
-                } else {
+                if n >= nw {
                     Node::Excluded
+                } else if geometry[n].div_r < threshold {
+                    Node::Fixed(0.0)
+                } else {
+                    Node::Unknown
                 }
             })
             .collect();
@@ -309,13 +345,7 @@ impl FluidStage {
         }
         let near_surface: Vec<bool> = (0..nw)
             .into_par_iter()
-            .map(|i| {
-                water.free_surface[i]
-                    || nl
-                        .of(i)
-                        .iter()
-                        .any(|&j| (j as usize) < nw && water.free_surface[j as usize])
-            })
+            .map(|i| water.free_surface[i] || row(i).any(|(j, _)| j < nw && water.free_surface[j]))
             .collect();
         let density_error = (0..nw)
             .filter(|&i| !near_surface[i])
@@ -324,16 +354,13 @@ impl FluidStage {
         self.max_density_error = self.max_density_error.max(density_error);
 
         // predictor: gravity and Morris et al. (1997) laminar viscosity
-        let e2 = shao_lo2003_ppe::eta2(&kernel);
         let nu = self.viscosity;
         let v_star: Vec<Vector2<f64>> = (0..nw)
             .into_par_iter()
             .map(|i| {
                 let mut lap = Vector2::zeros();
                 if nu > 0.0 {
-                    for &j in nl.of(i) {
-                        let j = j as usize;
-                        let r = (nodes_x[i] - nodes_x[j]).norm();
+                    for (j, pk) in row(i) {
                         let v_ij = if j < nw {
                             water.velocity[i] - water.velocity[j]
                         } else {
@@ -349,7 +376,7 @@ impl FluidStage {
                                 dx,
                             )
                         };
-                        lap += v_ij * (vol * 2.0 * pair_factor(&kernel, r, e2));
+                        lap += v_ij * (vol * 2.0 * pk.f);
                     }
                 }
                 water.velocity[i] + (g + lap * nu) * dt
@@ -364,13 +391,6 @@ impl FluidStage {
         };
         let mass = rho0 * vol;
         let wall_v_star = g * dt;
-        let velocity_of = |n: usize| {
-            if n < nw {
-                v_star[n]
-            } else {
-                wall_v_star
-            }
-        };
         let pair_c = 8.0 * mass / (4.0 * rho0 * rho0);
         let weight = mass * pair_c;
         let row_source: Vec<f64> = (0..n_nodes)
@@ -379,18 +399,17 @@ impl FluidStage {
                 if nodes[i] != Node::Unknown {
                     return 0.0;
                 }
-                let vi = velocity_of(i);
                 let mut div = 0.0;
                 // Neumann flux of the walls: Σ_b w_ib F_ib ρ0 g·x_ib (see the module documentation)
                 let mut wall_flux = 0.0;
-                for &j in nl.of(i) {
-                    let j = j as usize;
-                    let x_ij = nodes_x[i] - nodes_x[j];
-                    let r = x_ij.norm();
-                    div += vol * (velocity_of(j) - vi).dot(&kernel.grad(&x_ij, r));
-                    if j >= nw {
-                        wall_flux += weight * pair_factor(&kernel, r, e2) * rho0 * g.dot(&x_ij);
-                    }
+                for (j, pk) in row(i) {
+                    let v_ji = if j < nw {
+                        v_star[j] - v_star[i]
+                    } else {
+                        wall_flux += weight * pk.f * rho0 * g.dot(&pk.x_ij);
+                        wall_v_star - v_star[i]
+                    };
+                    div += vol * v_ji.dot(&pk.grad);
                 }
                 let mut s = div / dt;
                 if gamma > 0.0 {
@@ -401,9 +420,14 @@ impl FluidStage {
             .collect();
         let t2 = Instant::now();
 
-        let system =
-            shao_lo2003_ppe::assemble(&nodes_x, &nl, &kernel, &nodes, &row_source, |_, _| weight)
-                .map_err(FluidError::Solver)?;
+        let system = shao_lo2003_ppe::assemble_with(
+            grid.points_in_cell_order(),
+            &nl,
+            &nodes,
+            &row_source,
+            |p, _, _| weight * pairs[p].f,
+        )
+        .map_err(FluidError::Solver)?;
         let mut node_pressure: Vec<f64> = water
             .pressure
             .iter()
@@ -428,17 +452,23 @@ impl FluidStage {
                     (0, 0.0, true)
                 }
                 kind => {
-                    let pc = if kind == PpeSolver::Ic0 {
+                    let pc = if kind == PpeSolver::Jacobi {
+                        Preconditioner::jacobi(&system.matrix).map_err(FluidError::Solver)?
+                    } else {
+                        let tau = if kind == PpeSolver::Mic0 {
+                            MIC0_RELAXATION
+                        } else {
+                            0.0
+                        };
                         let ic = match self.ic0.take() {
                             Some(mut ic) => {
                                 ic.refactor(&system.matrix).map_err(FluidError::Solver)?;
                                 ic
                             }
-                            _ => Ic0::factor(&system.matrix).map_err(FluidError::Solver)?,
+                            _ => Ic0::factor_modified(&system.matrix, tau)
+                                .map_err(FluidError::Solver)?,
                         };
                         Preconditioner::Ic0(ic)
-                    } else {
-                        Preconditioner::jacobi(&system.matrix).map_err(FluidError::Solver)?
                     };
                     t3 = Instant::now();
                     let rep = self
@@ -462,29 +492,6 @@ impl FluidStage {
         system.scatter(&nodes, &x, &mut node_pressure);
         let t4 = Instant::now();
 
-        // wall pressure for output: Adami, Hu & Adams (2012) from the new water pressures
-        let wall_pressure: Vec<f64> = (nw..n_nodes)
-            .into_par_iter()
-            .map(|b| {
-                let (mut num, mut den) = (0.0, 0.0);
-                for &f in nl.of(b) {
-                    let f = f as usize;
-                    if f >= nw {
-                        continue;
-                    }
-                    let x_bf = nodes_x[b] - nodes_x[f];
-                    let w = kernel.w(x_bf.norm());
-                    num += (node_pressure[f] + rho0 * g.dot(&x_bf)) * w;
-                    den += w;
-                }
-                if den > 0.0 {
-                    num / den
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-
         // corrector, positions, shifting, no-penetration backstop
         let shifting = self.options.shifting;
         let a_shift = self.options.shifting_coefficient;
@@ -494,17 +501,14 @@ impl FluidStage {
             .map(|i| {
                 let mut grad_p = Vector2::zeros();
                 let p_i = node_pressure[i];
-                for &j in nl.of(i) {
-                    let j = j as usize;
-                    let x_ij = nodes_x[i] - nodes_x[j];
-                    let r = x_ij.norm();
+                for (j, pk) in row(i) {
                     let p_j = if j < nw {
                         node_pressure[j]
                     } else {
                         // the wall as the hydrostatic mirror of particle i (Neumann condition)
-                        p_i - rho0 * g.dot(&x_ij)
+                        p_i - rho0 * g.dot(&pk.x_ij)
                     };
-                    grad_p += kernel.grad(&x_ij, r) * (vol * (p_j - p_i));
+                    grad_p += pk.grad * (vol * (p_j - p_i));
                 }
                 let mut v = v_star[i] - geometry[i].correction * grad_p * (dt / rho0);
                 // the explicit (body force and viscous) acceleration; the pressure is implicit
@@ -516,8 +520,7 @@ impl FluidStage {
                 }
                 // backstop: a particle that would end behind a wall face is reflected
                 let mut hit = false;
-                for &j in nl.of(i) {
-                    let j = j as usize;
+                for (j, _) in row(i) {
                     if j < nw {
                         continue;
                     }
@@ -536,6 +539,23 @@ impl FluidStage {
                 (x, v, accel, hit)
             })
             .collect();
+
+        // wall pressure for output: Adami, Hu & Adams (2012) from the new water pressures,
+        // gathered over the water–wall pairs in a fixed order
+        let (mut num, mut den) = (vec![0.0; walls.len()], vec![0.0; walls.len()]);
+        for (i, p_i) in node_pressure[..nw].iter().enumerate() {
+            for (j, pk) in row(i) {
+                if j >= nw {
+                    // x_b − x_f = −x_ij
+                    num[j - nw] += (p_i - rho0 * g.dot(&pk.x_ij)) * pk.w;
+                    den[j - nw] += pk.w;
+                }
+            }
+        }
+        for ((p, n), d) in self.wall_pressure.iter_mut().zip(&num).zip(&den) {
+            *p = if *d > 0.0 { n / d } else { 0.0 };
+        }
+
         let mut amax: f64 = 0.0;
         for (i, (x, v, accel, hit)) in updated.into_iter().enumerate() {
             amax = amax.max(accel);
@@ -545,7 +565,6 @@ impl FluidStage {
         }
         self.max_acceleration = amax;
         water.pressure.copy_from_slice(&node_pressure[..nw]);
-        self.wall_pressure = wall_pressure;
         let t5 = Instant::now();
         let tm = &mut self.timers;
         tm.neighbours += (t1 - t0).as_secs_f64();

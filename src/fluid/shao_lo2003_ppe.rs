@@ -29,7 +29,7 @@
 
 use crate::kernel::Kernel;
 use crate::linsolve::{CsrMatrix, LinsolveError};
-use crate::neighbours::NeighbourList;
+use crate::neighbours::{CellGrid, NeighbourList};
 use nalgebra::Vector2;
 use rayon::prelude::*;
 
@@ -89,8 +89,8 @@ impl PpeSystem {
 
 /// Assembles A p = b. `row_source[n]` is the right-hand side of node n's row before the fixed
 /// columns are moved over (−m_n s_n in the mass form); `pair_weight(i, j)` is the symmetric
-/// w_ij. The unknowns are numbered in cell order (cells of side 2h, row by row), which keeps
-/// IC(0) effective however the particles have moved.
+/// w_ij, and the pair coefficient is w_ij F_ij with F_ij from `kernel`. The unknowns are
+/// numbered in the cell order of a grid of cells of side 2h.
 pub fn assemble(
     positions: &[Vector2<f64>],
     neighbours: &NeighbourList,
@@ -99,50 +99,118 @@ pub fn assemble(
     row_source: &[f64],
     pair_weight: impl Fn(usize, usize) -> f64 + Sync,
 ) -> Result<PpeSystem, LinsolveError> {
-    let cell = kernel.support();
-    let key = |n: usize| {
-        let x = positions[n];
-        ((x.y / cell).floor() as i64, (x.x / cell).floor() as i64, n)
-    };
-    let mut node_of_unknown: Vec<u32> = (0..nodes.len())
-        .filter(|&n| nodes[n] == Node::Unknown)
-        .map(|n| n as u32)
+    let e2 = eta2(kernel);
+    let grid = CellGrid::new(positions, kernel.support());
+    assemble_with(
+        grid.points_in_cell_order(),
+        neighbours,
+        nodes,
+        row_source,
+        |_, i, j| {
+            let r = (positions[i] - positions[j]).norm();
+            pair_weight(i, j) * pair_factor(kernel, r, e2)
+        },
+    )
+}
+
+/// Assembles A p = b from the off-diagonal coefficient a_ij = w_ij F_ij (≤ 0) of each
+/// neighbour pair, given as `coefficient(pair index in the neighbour list, i, j)`, so a caller
+/// that has the pairs' kernel values already does not recompute them. The unknowns are
+/// numbered in the order of `node_order` (a permutation of the nodes): a cell order keeps
+/// IC(0) effective however the particles have moved, and when the neighbour lists come from
+/// the same cell grid their entries arrive in column order and need no sorting.
+pub fn assemble_with(
+    node_order: &[u32],
+    neighbours: &NeighbourList,
+    nodes: &[Node],
+    row_source: &[f64],
+    coefficient: impl Fn(usize, usize, usize) -> f64 + Sync,
+) -> Result<PpeSystem, LinsolveError> {
+    let node_of_unknown: Vec<u32> = node_order
+        .iter()
+        .copied()
+        .filter(|&n| nodes[n as usize] == Node::Unknown)
         .collect();
-    node_of_unknown.par_sort_unstable_by_key(|&n| key(n as usize));
     let mut unknown_of_node = vec![u32::MAX; nodes.len()];
     for (k, &n) in node_of_unknown.iter().enumerate() {
         unknown_of_node[n as usize] = k as u32;
     }
-    let e2 = eta2(kernel);
-    let rows: Vec<(Vec<(usize, f64)>, f64)> = node_of_unknown
-        .par_iter()
+    // pass 1: entries per row (unknown neighbours and the diagonal)
+    let mut row_ptr = vec![0usize; node_of_unknown.len() + 1];
+    row_ptr[1..]
+        .par_iter_mut()
+        .zip(&node_of_unknown)
+        .for_each(|(len, &i)| {
+            let unknowns = neighbours
+                .of(i as usize)
+                .iter()
+                .filter(|&&j| nodes[j as usize] == Node::Unknown);
+            *len = 1 + unknowns.count();
+        });
+    for k in 1..row_ptr.len() {
+        row_ptr[k] += row_ptr[k - 1];
+    }
+    // pass 2: every row fills its own slice of the entry arrays
+    let nnz = row_ptr[node_of_unknown.len()];
+    let mut col = vec![0u32; nnz];
+    let mut val = vec![0.0; nnz];
+    let mut rhs = vec![0.0; node_of_unknown.len()];
+    let mut row_slices = Vec::with_capacity(node_of_unknown.len());
+    let (mut col_rest, mut val_rest) = (&mut col[..], &mut val[..]);
+    for k in 0..node_of_unknown.len() {
+        let len = row_ptr[k + 1] - row_ptr[k];
+        let (c, cr) = std::mem::take(&mut col_rest).split_at_mut(len);
+        let (v, vr) = std::mem::take(&mut val_rest).split_at_mut(len);
+        (col_rest, val_rest) = (cr, vr);
+        row_slices.push((c, v));
+    }
+    row_slices
+        .par_iter_mut()
+        .zip(rhs.par_iter_mut())
         .enumerate()
-        .map(|(k, &i)| {
-            let i = i as usize;
-            let mut row = Vec::with_capacity(neighbours.of(i).len() + 1);
+        .for_each(|(k, ((cols, vals), b))| {
+            let i = node_of_unknown[k] as usize;
+            let first = neighbours.start[i] as usize;
             let mut diag = 0.0;
-            let mut b = row_source[i];
-            for &j in neighbours.of(i) {
+            *b = row_source[i];
+            // the diagonal's slot: before the first larger column, if the columns come sorted
+            let mut diag_slot = None;
+            let mut e = 0;
+            for (p, &j) in neighbours.of(i).iter().enumerate() {
                 let j = j as usize;
-                if nodes[j] == Node::Excluded {
-                    continue;
-                }
-                let r = (positions[i] - positions[j]).norm();
-                let a_ij = pair_weight(i, j) * pair_factor(kernel, r, e2);
+                let a_ij = match nodes[j] {
+                    Node::Excluded => continue,
+                    _ => coefficient(first + p, i, j),
+                };
                 diag -= a_ij;
                 match nodes[j] {
-                    Node::Unknown => row.push((unknown_of_node[j] as usize, a_ij)),
-                    Node::Fixed(v) => b -= a_ij * v,
+                    Node::Unknown => {
+                        if diag_slot.is_none() && unknown_of_node[j] > k as u32 {
+                            diag_slot = Some(e);
+                            e += 1;
+                        }
+                        cols[e] = unknown_of_node[j];
+                        vals[e] = a_ij;
+                        e += 1;
+                    }
+                    Node::Fixed(v) => *b -= a_ij * v,
                     Node::Excluded => unreachable!("skipped above"),
                 }
             }
-            row.push((k, diag));
-            row.sort_unstable_by_key(|e| e.0);
-            (row, b)
-        })
-        .collect();
-    let rhs = rows.iter().map(|r| r.1).collect();
-    let matrix = CsrMatrix::from_rows(&rows.iter().map(|r| &r.0[..]).collect::<Vec<_>>())?;
+            let d = diag_slot.unwrap_or(e);
+            cols[d] = k as u32;
+            vals[d] = diag;
+            if !cols.is_sorted() {
+                let mut entries: Vec<(u32, f64)> =
+                    cols.iter().copied().zip(vals.iter().copied()).collect();
+                entries.sort_unstable_by_key(|e| e.0);
+                for (m, (c, v)) in entries.into_iter().enumerate() {
+                    (cols[m], vals[m]) = (c, v);
+                }
+            }
+        });
+    drop(row_slices);
+    let matrix = CsrMatrix::from_parts(row_ptr, col, val)?;
     Ok(PpeSystem {
         matrix,
         rhs,
@@ -155,7 +223,6 @@ pub fn assemble(
 mod tests {
     use super::*;
     use crate::kernel::KernelKind;
-    use crate::neighbours::CellGrid;
 
     #[test]
     fn a_lattice_block_gives_a_symmetric_m_matrix() {

@@ -25,7 +25,12 @@ use rayon::prelude::*;
 use super::{CsrMatrix, Preconditioner};
 
 /// Entries per partial sum in the deterministic reductions.
-const CHUNK: usize = 4096;
+const CHUNK: usize = 1024;
+
+/// Fewest chunks a thread takes in the vector updates and dot products: they cost about a
+/// nanosecond an entry, less than waking a second thread for a few thousand entries (measured
+/// on a 5000-unknown PPE: 0.33 ms a CG iteration with every operation split across 2 threads).
+const VECTOR_MIN_CHUNKS: usize = 16;
 
 /// Stopping criteria.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -207,6 +212,7 @@ fn dot(x: &[f64], y: &[f64], partials: &mut [f64]) -> f64 {
     partials
         .par_iter_mut()
         .zip(x.par_chunks(CHUNK).zip(y.par_chunks(CHUNK)))
+        .with_min_len(VECTOR_MIN_CHUNKS)
         .for_each(|(s, (xc, yc))| *s = local_dot(xc, yc));
     ordered_sum(partials)
 }
@@ -256,6 +262,7 @@ fn update_x_r(
         .par_iter_mut()
         .zip(x.par_chunks_mut(CHUNK).zip(r.par_chunks_mut(CHUNK)))
         .zip(p.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)))
+        .with_min_len(VECTOR_MIN_CHUNKS)
         .for_each(|((s, (xc, rc)), (pc, qc))| {
             for (xi, &pi) in xc.iter_mut().zip(pc) {
                 *xi += alpha * pi;
@@ -272,6 +279,7 @@ fn update_x_r(
 fn update_p(beta: f64, z: &[f64], p: &mut [f64]) {
     p.par_chunks_mut(CHUNK)
         .zip(z.par_chunks(CHUNK))
+        .with_min_len(VECTOR_MIN_CHUNKS)
         .for_each(|(pc, zc)| {
             for (pi, &zi) in pc.iter_mut().zip(zc) {
                 *pi = zi + beta * *pi;

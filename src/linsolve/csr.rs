@@ -39,7 +39,7 @@ impl CsrMatrix {
         if let Some(err) = rows
             .par_iter()
             .enumerate()
-            .find_map_first(|(i, row)| check_row(n, i, row.as_ref()).err())
+            .find_map_first(|(i, row)| check_row(n, i, row.as_ref().iter().copied()).err())
         {
             return Err(err);
         }
@@ -56,6 +56,41 @@ impl CsrMatrix {
             // In range of u32: checked by `check_row` against n <= u32::MAX.
             col.extend(row.as_ref().iter().map(|&(j, _)| j as u32));
             val.extend(row.as_ref().iter().map(|&(_, v)| v));
+        }
+        Ok(Self {
+            n,
+            row_ptr,
+            col,
+            val,
+        })
+    }
+
+    /// Builds a matrix from its compressed arrays: row `i` holds the columns
+    /// `col[row_ptr[i]..row_ptr[i + 1]]` (sorted, with the diagonal) and their
+    /// values; validated as in [`Self::from_rows`].
+    pub fn from_parts(
+        row_ptr: Vec<usize>,
+        col: Vec<u32>,
+        val: Vec<f64>,
+    ) -> Result<Self, LinsolveError> {
+        let n = row_ptr.len().saturating_sub(1);
+        assert_eq!(
+            row_ptr.first().copied().unwrap_or(0),
+            0,
+            "row_ptr must start at 0"
+        );
+        assert_eq!(
+            row_ptr.last().copied().unwrap_or(0),
+            col.len(),
+            "row_ptr/col mismatch"
+        );
+        assert_eq!(col.len(), val.len(), "col/val length mismatch");
+        if let Some(err) = (0..n).into_par_iter().find_map_first(|i| {
+            let range = row_ptr[i]..row_ptr[i + 1];
+            let entries = col[range.clone()].iter().map(|&j| j as usize);
+            check_row(n, i, entries.zip(val[range].iter().copied())).err()
+        }) {
+            return Err(err);
         }
         Ok(Self {
             n,
@@ -97,14 +132,25 @@ impl CsrMatrix {
         (&self.col[range.clone()], &self.val[range])
     }
 
-    /// `(A x)_i`, summed in column order (deterministic).
+    /// `(A x)_i`, summed in four interleaved partial sums in column order (deterministic; one
+    /// running sum would make the row a chain of dependent additions, latency-bound).
     #[inline]
     pub(super) fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
         let (cols, vals) = self.row(i);
-        cols.iter()
-            .zip(vals)
+        let mut acc = [0.0; 4];
+        let (cc, vc) = (cols.chunks_exact(4), vals.chunks_exact(4));
+        let tail: f64 = cc
+            .remainder()
+            .iter()
+            .zip(vc.remainder())
             .map(|(&j, &v)| v * x[j as usize])
-            .sum()
+            .sum();
+        for (c, v) in cc.zip(vc) {
+            for k in 0..4 {
+                acc[k] += v[k] * x[c[k] as usize];
+            }
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
     }
 
     /// `y = A x`, rows in parallel. Each `y_i` is a sequential gather over
@@ -158,10 +204,14 @@ impl CsrMatrix {
 }
 
 /// Checks one row against the [`CsrMatrix`] invariants.
-fn check_row(n: usize, i: usize, row: &[(usize, f64)]) -> Result<(), LinsolveError> {
+fn check_row(
+    n: usize,
+    i: usize,
+    row: impl IntoIterator<Item = (usize, f64)>,
+) -> Result<(), LinsolveError> {
     let mut has_diagonal = false;
     let mut previous: Option<usize> = None;
-    for &(j, v) in row {
+    for (j, v) in row {
         if j >= n {
             return Err(LinsolveError::ColumnOutOfRange { row: i, col: j });
         }
@@ -185,6 +235,26 @@ fn check_row(n: usize, i: usize, row: &[(usize, f64)]) -> Result<(), LinsolveErr
 mod tests {
     use super::super::test_matrices::laplacian_5pt;
     use super::*;
+
+    #[test]
+    fn from_parts_matches_from_rows_and_rejects_unsorted_rows() {
+        let a = laplacian_5pt(6);
+        let b = CsrMatrix::from_parts(
+            a.row_ptr().to_vec(),
+            a.col_idx().to_vec(),
+            a.values().to_vec(),
+        )
+        .unwrap();
+        assert_eq!(
+            (b.row_ptr(), b.col_idx(), b.values()),
+            (a.row_ptr(), a.col_idx(), a.values())
+        );
+        let err = CsrMatrix::from_parts(vec![0, 2, 3], vec![1, 0, 1], vec![-1.0, 2.0, 2.0]);
+        assert!(
+            matches!(err, Err(LinsolveError::UnsortedRow { row: 0 })),
+            "{err:?}"
+        );
+    }
 
     #[test]
     fn builder_rejects_invalid_rows() {

@@ -29,7 +29,7 @@ pub use cg::{conjugate_gradient, CgOptions, CgReport, CgWorkspace};
 pub use csr::CsrMatrix;
 pub use direct::cholesky_solve;
 pub use error::LinsolveError;
-pub use ic0::Ic0;
+pub use ic0::{Ic0, MIC0_RELAXATION};
 pub use precond::{Jacobi, Preconditioner};
 
 #[cfg(test)]

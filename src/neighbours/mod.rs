@@ -63,6 +63,12 @@ impl<const D: usize> CellGrid<D> {
         grid
     }
 
+    /// The point indices in cell order (cells row by row, points by index within a cell): the
+    /// order in which [`Self::for_each_within`] meets them.
+    pub fn points_in_cell_order(&self) -> &[u32] {
+        &self.sorted
+    }
+
     /// Integer cell coordinates of a point, clamped into the grid.
     fn coords(&self, p: &SVector<f64, D>) -> [isize; D] {
         let mut c = [0isize; D];

@@ -44,7 +44,8 @@ pub struct TimeSection {
     /// Courant number for the time step (≤ 0.2 by default).
     #[serde(default = "default_cfl")]
     pub cfl: f64,
-    /// Interval between probe samples (s); default a tenth of the output interval.
+    /// Interval between probe samples (s); default a tenth of the output interval. A probe is
+    /// sampled at the first step end at or after each multiple (steps are not shortened for it).
     #[serde(default)]
     pub probe_interval: Option<f64>,
     /// Stop after this many steps (a safety net; none by default).
@@ -143,6 +144,9 @@ pub enum PpeSolver {
     /// Conjugate gradients preconditioned by incomplete Cholesky IC(0).
     #[default]
     Ic0,
+    /// Conjugate gradients preconditioned by modified incomplete Cholesky MIC(0), relaxation
+    /// `crate::linsolve::MIC0_RELAXATION` (row sums kept; fewer iterations on Poisson matrices).
+    Mic0,
     /// Conjugate gradients preconditioned by the diagonal.
     Jacobi,
     /// faer's sparse Cholesky factorisation (exact; slow, for checks).
