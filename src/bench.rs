@@ -167,18 +167,66 @@ pub fn fos_bench(paths: &Paths) -> Result<String, String> {
     Ok(md)
 }
 
-/// Water: dam-break front error against wall time (Martin & Moyce at three spacings), CG
-/// iterations with and without warm start, the PPE's share, and the 1 m × 2 m column of
-/// `dam_break_1x2` beside the peer codes' timings quoted in the water issue.
+/// A peer code's run, as written by `validation/peers/pysph_dam_break.py` into
+/// `validation/data/peers/pysph_runs.csv`.
+struct PeerRun {
+    case: String,
+    wall_s: f64,
+    threads: String,
+    version: String,
+    front_end_m: f64,
+}
+
+/// The PySPH runs, if that script has been run (an empty list otherwise).
+fn pysph_runs(paths: &Paths) -> Vec<PeerRun> {
+    let Ok(text) = std::fs::read_to_string(paths.data("peers/pysph_runs.csv")) else {
+        return Vec::new();
+    };
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let column = |name: &str| header.iter().position(|h| h.trim() == name);
+    let (Some(c), Some(w), Some(t), Some(v), Some(f)) = (
+        column("case"),
+        column("wall_s"),
+        column("threads"),
+        column("pysph_version"),
+        column("front_end_m"),
+    ) else {
+        return Vec::new();
+    };
+    lines
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.split(',').map(str::trim).collect();
+            Some(PeerRun {
+                case: cells.get(c)?.to_string(),
+                wall_s: cells.get(w)?.parse().ok()?,
+                threads: cells.get(t)?.to_string(),
+                version: cells.get(v)?.to_string(),
+                front_end_m: cells.get(f)?.parse().unwrap_or(f64::NAN),
+            })
+        })
+        .collect()
+}
+
+/// Water: dam-break front error against wall time (Martin & Moyce at three spacings, with
+/// PySPH's WCSPH beside it when its runs are in `validation/data/peers/`), CG iterations with
+/// and without warm start and by preconditioner, the PPE's share, and the 1 m × 2 m column of
+/// `dam_break_1x2` beside the peer codes' timings.
 pub fn water_bench(paths: &Paths) -> Result<String, String> {
-    use crate::fluid::{bench, validation::martin_moyce};
+    use crate::fluid::validation::{compare_shifted, martin_moyce};
+    use crate::fluid::{bench, FluidTimers};
     use crate::integrate::Simulation;
     use crate::output::plot::{self, Series, SeriesStyle};
     let a = 0.05715;
     let reference = crate::validation::read_xy_csv(&paths.data("martin_moyce_1952_front.csv"))?;
+    let heights = crate::validation::read_xy_csv(&paths.data("martin_moyce_1952_height.csv"))?;
+    let run_case = |name: &str, overrides: &[String]| -> Result<bench::FluidBench, String> {
+        let scene = Scene::load(&paths.case(name), overrides).map_err(|e| e.to_string())?;
+        bench::run(Simulation::new(scene).map_err(|e| e.to_string())?).map_err(|e| e.to_string())
+    };
     let mut md = String::from(
-        "## Water: error against wall time (Martin & Moyce front, 2 threads)\n\n\
-         | spacing | water particles | steps | wall (s) | RMS ΔZ | ΔT |\n|---|---|---|---|---|---|\n",
+        "## Water: error against wall time (Martin & Moyce front to T = 3, 2 threads)\n\n\
+         | code | spacing | water particles | steps | wall (s) | RMS ΔZ | ΔT |\n|---|---|---|---|---|---|---|\n",
     );
     let mut points = Vec::new();
     for n in [10u32, 20, 40] {
@@ -191,10 +239,10 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
         )
         .map_err(|e| e.to_string())?;
         let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
-        match martin_moyce(sim, a, &reference, 0.3) {
+        match martin_moyce(sim, a, &reference, &heights, 0.3) {
             Ok(r) => {
                 md.push_str(&format!(
-                    "| a/{n} | {} | {} | {:.2} | {:.3} | {:.3} |\n",
+                    "| geosph ISPH | a/{n} | {} | {} | {:.2} | {:.3} | {:.3} |\n",
                     r.water_particles_start,
                     r.steps,
                     r.wall_time_s,
@@ -203,8 +251,45 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
                 ));
                 points.push((r.wall_time_s, r.comparison.rms));
             }
-            Err(e) => md.push_str(&format!("| a/{n} | — | — | — | stopped: {e} | — |\n")),
+            Err(e) => md.push_str(&format!(
+                "| geosph ISPH | a/{n} | — | — | — | stopped: {e} | — |\n"
+            )),
         }
+    }
+    let peers = pysph_runs(paths);
+    let scale = (2.0 * 9.81 / a).sqrt();
+    let mut peer_points = Vec::new();
+    for n in [10u32, 20, 40] {
+        let Some(run) = peers
+            .iter()
+            .find(|r| r.case == format!("martin_moyce_a{n}"))
+        else {
+            continue;
+        };
+        let series = crate::validation::read_xy_csv(
+            &paths.data(&format!("peers/pysph_wcsph_martin_moyce_a{n}.csv")),
+        )?;
+        let front: Vec<(f64, f64)> = series.iter().map(|&(t, x)| (t * scale, x / a)).collect();
+        let c = compare_shifted(&front, &reference, 0.3);
+        md.push_str(&format!(
+            "| PySPH {} WCSPH ({} threads) | a/{n} | — | — | {:.2} | {:.3} | {:.3} |\n",
+            run.version, run.threads, run.wall_s, c.rms, c.shift
+        ));
+        peer_points.push((run.wall_s, c.rms));
+    }
+    let mut curves = vec![Series {
+        label: "geosph ISPH".into(),
+        points,
+        colour: (200, 30, 30),
+        style: SeriesStyle::Line,
+    }];
+    if !peer_points.is_empty() {
+        curves.push(Series {
+            label: "PySPH WCSPH (validation/peers)".into(),
+            points: peer_points,
+            colour: (30, 60, 200),
+            style: SeriesStyle::Line,
+        });
     }
     let file = "bench_water_error_vs_time.png";
     plot::line_chart(
@@ -212,31 +297,32 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
         "Dam-break front RMS error against wall time (a/10, a/20, a/40)",
         "wall time (s)",
         "RMS of Z against Martin & Moyce",
-        &[Series {
-            label: "geosph ISPH".into(),
-            points,
-            colour: (200, 30, 30),
-            style: SeriesStyle::Line,
-        }],
+        &curves,
         true,
         true,
     )
     .map_err(|e| e.to_string())?;
-    md.push_str(&format!("\n![error against wall time](figures/{file})\n\n"));
+    md.push_str(&format!(
+        "\nPySPH rows come from `validation/peers/pysph_dam_break.py` (see \
+         `validation/data/peers/README.md`); they are absent when it has not been run.\n\n\
+         ![error against wall time](figures/{file})\n\n"
+    ));
+    let breakdown = |t: &FluidTimers| {
+        format!(
+            "neighbours {:.2}, predict {:.2}, assemble + factor {:.2}, solve {:.2}, correct {:.2}",
+            t.neighbours, t.predict, t.assemble, t.solve, t.correct
+        )
+    };
     md.push_str(
-        "### Warm start and the PPE's share (Martin & Moyce, a/20)\n\n\
+        "### Warm start (Martin & Moyce, a/20)\n\n\
          | warm start | steps | wall (s) | CG iterations mean | max | PPE share of the fluid stage | water particle-steps/s |\n|---|---|---|---|---|---|---|\n",
     );
     for warm in [true, false] {
-        let scene = Scene::load(
-            &paths.case("dam_break_martin_moyce"),
-            &[
-                "time.end=0.16".into(),
-                format!("numerics.fluid.warm_start={warm}"),
-            ],
-        )
-        .map_err(|e| e.to_string())?;
-        match bench::run(Simulation::new(scene).map_err(|e| e.to_string())?) {
+        let overrides = [
+            "time.end=0.16".into(),
+            format!("numerics.fluid.warm_start={warm}"),
+        ];
+        match run_case("dam_break_martin_moyce", &overrides) {
             Ok(b) => md.push_str(&format!(
                 "| {warm} | {} | {:.2} | {:.1} | {} | {:.0}% | {:.3e} |\n",
                 b.steps,
@@ -251,24 +337,50 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
     }
     md.push_str(
         "\n### dam_break_1x2 (1 m × 2 m column, spacing 0.02 m, 0.5 s, 2 threads)\n\n\
-         Peer timings on this kind of machine, quoted from the water issue (not rerun here): a C++ \
-         WCSPH code about 20 s (front 2.88 m), PySPH WCSPH about 19 s (2.89 m), a Rust IISPH \
-         library 1.6 s (2.49 m); converged front 2.93 m. Target: under 4 s within 2% of 2.93 m.\n\n",
+         Peer timings quoted in the water issue, measured on this kind of machine: a C++ WCSPH \
+         code about 20 s (front 2.88 m), PySPH WCSPH about 19 s (2.89 m), a Rust IISPH library \
+         1.6 s (2.49 m); converged front 2.93 m. Target: under 4 s within 2% of 2.93 m. The \
+         case runs at CFL 0.3; the CFL 0.2 row is the same case at the default Courant number, \
+         and the preconditioner rows change only `numerics.fluid.preconditioner`.\n\n\
+         | run | steps | wall (s) | front at end (m) | front vs 2.93 m | CG mean / max | PPE share | stage times (s) |\n|---|---|---|---|---|---|---|---|\n",
     );
-    let scene = Scene::load(&paths.case("dam_break_1x2"), &[]).map_err(|e| e.to_string())?;
-    match bench::run(Simulation::new(scene).map_err(|e| e.to_string())?) {
-        Ok(b) => md.push_str(&format!(
-            "| water particles | steps | wall (s) | front at end (m) | CG mean / max | PPE share |\n|---|---|---|---|---|---|\n\
-             | {} | {} | {:.1} | {:.3} | {:.1} / {} | {:.0}% |\n",
-            b.water_particles,
-            b.steps,
-            b.wall_time_s,
-            b.front_m,
-            b.cg_iterations_mean,
-            b.cg_iterations_max,
-            100.0 * b.ppe_share
-        )),
-        Err(e) => md.push_str(&format!("The run stopped itself: {e}.\n")),
+    let variants: [(&str, Vec<String>); 4] = [
+        ("case (MIC(0), CFL 0.3)", vec![]),
+        ("CFL 0.2", vec!["time.cfl=0.2".into()]),
+        (
+            "IC(0)",
+            vec!["numerics.fluid.preconditioner=\"ic0\"".into()],
+        ),
+        (
+            "Jacobi",
+            vec!["numerics.fluid.preconditioner=\"jacobi\"".into()],
+        ),
+    ];
+    for (label, overrides) in &variants {
+        match run_case("dam_break_1x2", overrides) {
+            Ok(b) => md.push_str(&format!(
+                "| {label} | {} | {:.2} | {:.3} | {:+.1}% | {:.1} / {} | {:.0}% | {} |\n",
+                b.steps,
+                b.wall_time_s,
+                b.front_m,
+                100.0 * (b.front_m / 2.93 - 1.0),
+                b.cg_iterations_mean,
+                b.cg_iterations_max,
+                100.0 * b.ppe_share,
+                breakdown(&b.timers)
+            )),
+            Err(e) => md.push_str(&format!("| {label} | stopped: {e} | | | | | | |\n")),
+        }
+    }
+    if let Some(run) = peers.iter().find(|r| r.case == "dam_break_1x2") {
+        md.push_str(&format!(
+            "| PySPH {} WCSPH ({} threads, validation/peers) | — | {:.2} | {:.3} | {:+.1}% | — | — | — |\n",
+            run.version,
+            run.threads,
+            run.wall_s,
+            run.front_end_m,
+            100.0 * (run.front_end_m / 2.93 - 1.0)
+        ));
     }
     Ok(md)
 }

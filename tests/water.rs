@@ -200,15 +200,20 @@ fn martin_moyce_front_at_coarse_spacing() {
         "/validation/data/martin_moyce_1952_front.csv"
     )))
     .unwrap();
-    let r = martin_moyce(sim, a, &reference, 0.3).unwrap();
+    let heights = read_xy_csv(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/validation/data/martin_moyce_1952_height.csv"
+    )))
+    .unwrap();
+    let r = martin_moyce(sim, a, &reference, &heights, 0.3).unwrap();
     let c = &r.comparison;
     let errors: Vec<(f64, f64)> = [1.5, 2.0, 2.5]
         .iter()
         .map(|&t| (t, c.relative_error_near(t).unwrap()))
         .collect();
     println!(
-        "Martin & Moyce: shift ΔT = {:.3}, RMS ΔZ = {:.3}, errors {errors:?}, density error {:.4}, {} steps, {:.1} s",
-        c.shift, c.rms, r.density_error_max, r.steps, r.wall_time_s
+        "Martin & Moyce: shift ΔT = {:.3}, RMS ΔZ = {:.3}, errors {errors:?}, RMS Δη {:.3}, density error {:.4}, {} steps, {:.1} s",
+        c.shift, c.rms, r.height_rms, r.density_error_max, r.steps, r.wall_time_s
     );
     assert_eq!(r.water_particles_start, r.water_particles_end);
     assert!((0.0..=0.3).contains(&c.shift));
@@ -216,6 +221,6 @@ fn martin_moyce_front_at_coarse_spacing() {
         assert!(*e < 0.10, "front error {e} at T = {t}");
     }
     // the incompressibility check, max |ρ/ρ0 − 1| < 1% over interior particles, fails
-    // today (about 0.08, at the toe of the surge next to the floor, where the free-surface test
-    // does not flag the corner particles); reported, not asserted
+    // today (0.23 at a/20: particles pressed to within 0.1–0.2 dx of a wall face, which the
+    // Neumann wall does not push back, and pairs in the interior); reported, not asserted
 }

@@ -23,6 +23,8 @@ pub struct FluidBench {
     /// The water front along +x at the end (m).
     pub front_m: f64,
     pub threads: usize,
+    /// Wall-clock seconds in the parts of the fluid stage.
+    pub timers: crate::fluid::FluidTimers,
 }
 
 /// Runs `sim` to its end time without output and times it.
@@ -49,5 +51,6 @@ pub fn run(mut sim: Simulation) -> Result<FluidBench, Breakdown> {
         warm_start: sim.scene.case.numerics.fluid.warm_start,
         front_m: front(&sim.water.position, &Vector2::new(1.0, 0.0), sim.spacing()),
         threads: rayon::current_num_threads(),
+        timers,
     })
 }

@@ -3,7 +3,9 @@
 //! One step from t^n to t^{n+1} = t^n + Δt (Shao & Lo 2003, Adv. Water Resour. 26:787; Cummins &
 //! Rudman 1999, J. Comput. Phys. 152:584; Lind et al. 2012, J. Comput. Phys. 231:1499):
 //!
-//! 1. neighbours of the water and wall particles at x^n (one cell grid over both);
+//! 1. neighbours of the water particles among water and wall particles at x^n (one cell grid
+//!    over both; walls ask for none), and each pair's kernel value, gradient and Laplacian
+//!    factor F_ij, computed once and read by every sweep below;
 //! 2. geometry: kernel-summed density, position divergence ∇·r (free surface, see
 //!    [`free_surface`]) and concentration gradient ∇C (shifting);
 //! 3. predictor v* = v^n + Δt (g + ν ∇²v^n), the laminar viscosity of Morris, Fox & Zhu (1997),
@@ -12,8 +14,9 @@
 //!    ([`crate::boundary::relative_velocity`]), a free-slip wall adds no shear;
 //! 4. the pressure Poisson equation ∇·(∇p/ρ0) = s_i, s_i = ∇·v*_i/Δt (+ γ (ρ0 − ρ_i)/(ρ0 Δt²),
 //!    see [`crate::scene::PpeSource`]), with the SPH divergence
-//!    ∇·v*_i = Σ_j V_j (v*_j − v*_i)·∇_i W_ij, assembled as A = −m_i L_ij and solved by IC(0)-CG
-//!    warm-started from the last pressure (or Jacobi-CG, or faer's Cholesky);
+//!    ∇·v*_i = Σ_j V_j (v*_j − v*_i)·∇_i W_ij, assembled as A = −m_i L_ij (unknowns in the
+//!    cell grid's order) and solved by CG preconditioned by IC(0) or MIC(0), warm-started from
+//!    the last pressure (or Jacobi-CG, or faer's Cholesky);
 //! 5. corrector v^{n+1} = v* − Δt ∇p/ρ0 with ∇p_i = L_i Σ_j V_j (p_j − p_i) ∇_i W_ij (the
 //!    difference form, with the kernel-gradient correction L_i of Bonet & Lok 1999, Comput.
 //!    Methods Appl. Mech. Eng. 180:97, so a truncated kernel at the surface reads a linear field

@@ -6,11 +6,15 @@
 //!   instantaneous, so the simulation at T − ΔT is compared with the experiment at T for the one
 //!   shift ΔT in [0, max_shift] that minimises the squared error (least squares, found on a grid
 //!   of 0.001).
+//!   The residual column height at the back wall, η = h/(2a) against τ = t √(g/a) = T/√2, is
+//!   compared at the same shift (ΔT/√2 in τ).
 //! - Buchner (2002) / Zhou et al. (1999): the pressure on the downstream wall at P1, 0.16 m
-//!   above the floor, t* = t √(g/H), p* = p/(ρ g H), H = 0.6 m.
+//!   above the floor, t* = t √(g/H), p* = p/(ρ g H), H = 0.6 m. Impact peaks are not repeatable
+//!   between runs of the experiment, so the comparison is of three features
+//!   ([`PressureFeatures`]): the rise time, the quasi-static plateau and the second peak.
 
 use crate::integrate::{Breakdown, Simulation};
-use crate::output::probes::{front, water_pressure};
+use crate::output::probes::{column_height, front, water_pressure};
 use nalgebra::Vector2;
 
 /// Linear interpolation in a series sorted by x (None outside it).
@@ -105,6 +109,10 @@ pub struct MartinMoyce {
     /// The simulated front, (T, Z).
     pub front: Vec<(f64, f64)>,
     pub comparison: ShiftedComparison,
+    /// The simulated residual column height, (τ, η).
+    pub height: Vec<(f64, f64)>,
+    /// RMS of η against the experiment at the front's shift (NaN without a height reference).
+    pub height_rms: f64,
     pub water_particles_start: usize,
     pub water_particles_end: usize,
     /// Largest |ρ/ρ0 − 1| of interior particles over the run.
@@ -114,11 +122,13 @@ pub struct MartinMoyce {
 }
 
 /// Runs a Martin & Moyce column of base width `a` (the front probe follows the water along +x
-/// from the back wall at x = 0) and compares the front with `reference` (T, Z).
+/// from the back wall at x = 0) and compares the front with `reference` (T, Z) and the residual
+/// height within a/10 of the back wall with `height_reference` (τ, η).
 pub fn martin_moyce(
     mut sim: Simulation,
     a: f64,
     reference: &[(f64, f64)],
+    height_reference: &[(f64, f64)],
     max_shift: f64,
 ) -> Result<MartinMoyce, Breakdown> {
     let started = std::time::Instant::now();
@@ -127,14 +137,26 @@ pub fn martin_moyce(
     let end = sim.scene.case.time.end;
     let dx = sim.spacing();
     let n0 = sim.water.len();
+    let mut heights = Vec::new();
     let raw = sample_run(&mut sim, end, 0.02 / scale, |s| {
+        heights.push(column_height(&s.water.position, 0.0, 0.1 * a, dx));
         front(&s.water.position, &Vector2::new(1.0, 0.0), dx)
     })?;
     let front: Vec<(f64, f64)> = raw.iter().map(|&(t, x)| (t * scale, x / a)).collect();
     let comparison = compare_shifted(&front, reference, max_shift);
+    let height: Vec<(f64, f64)> = raw
+        .iter()
+        .zip(&heights)
+        .map(|(&(t, _), &h)| (t * scale / 2f64.sqrt(), h / (2.0 * a)))
+        .collect();
+    let matched = compare_at_shift(&height, height_reference, comparison.shift / 2f64.sqrt());
+    let height_rms =
+        (matched.iter().map(|p| (p.1 - p.2).powi(2)).sum::<f64>() / matched.len() as f64).sqrt();
     Ok(MartinMoyce {
         front,
         comparison,
+        height,
+        height_rms,
         water_particles_start: n0,
         water_particles_end: sim.water.len(),
         density_error_max: sim
@@ -146,6 +168,54 @@ pub fn martin_moyce(
     })
 }
 
+/// The features of a wall-pressure history p*(t*) at Buchner's P1 that repeat between runs of
+/// the experiment.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct PressureFeatures {
+    /// First t* at which p* reaches [`RISE_LEVEL`] (the surge's arrival).
+    pub rise_time: f64,
+    /// Mean p* over t* in [`PLATEAU`] (the quasi-static load between the impacts).
+    pub plateau: f64,
+    /// Largest p* over t* in [`SECOND_PEAK`] (the plunging wave falling back), with its t*.
+    pub second_peak: (f64, f64),
+}
+
+/// p* marking the rise.
+pub const RISE_LEVEL: f64 = 0.3;
+/// The plateau's window of t*.
+pub const PLATEAU: (f64, f64) = (3.3, 4.6);
+/// The window of t* searched for the second peak.
+pub const SECOND_PEAK: (f64, f64) = (5.4, 6.4);
+
+impl PressureFeatures {
+    /// The features of a series sorted by t* (NaN where it does not reach a window).
+    pub fn of(series: &[(f64, f64)]) -> Self {
+        let rise_time = series
+            .windows(2)
+            .find(|w| w[0].1 < RISE_LEVEL && w[1].1 >= RISE_LEVEL)
+            .map_or(f64::NAN, |w| {
+                w[0].0 + (w[1].0 - w[0].0) * (RISE_LEVEL - w[0].1) / (w[1].1 - w[0].1)
+            });
+        let within = |(lo, hi): (f64, f64)| series.iter().filter(move |p| p.0 >= lo && p.0 <= hi);
+        let n = within(PLATEAU).count();
+        let plateau = within(PLATEAU).map(|p| p.1).sum::<f64>() / n as f64;
+        let second_peak = within(SECOND_PEAK)
+            .copied()
+            .fold((f64::NAN, f64::NAN), |b, p| {
+                if b.1.is_nan() || p.1 > b.1 {
+                    p
+                } else {
+                    b
+                }
+            });
+        PressureFeatures {
+            rise_time,
+            plateau,
+            second_peak,
+        }
+    }
+}
+
 /// Result of a wall-pressure run (Buchner 2002 P1).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct WallPressure {
@@ -153,8 +223,9 @@ pub struct WallPressure {
     pub pressure: Vec<(f64, f64)>,
     /// RMS of p* against the experiment over the experiment's times the run covers.
     pub rms: f64,
-    /// Largest simulated p* after the first impact, with its t*.
-    pub peak: (f64, f64),
+    /// The simulated and the experimental features.
+    pub features: PressureFeatures,
+    pub reference_features: PressureFeatures,
     pub wall_time_s: f64,
 }
 
@@ -189,15 +260,11 @@ pub fn wall_pressure(
     let pts = compare_at_shift(&pressure, reference, 0.0);
     let rms =
         (pts.iter().map(|p| (p.1 - p.2).powi(2)).sum::<f64>() / pts.len().max(1) as f64).sqrt();
-    let peak =
-        pressure.iter().copied().fold(
-            (0.0, f64::NEG_INFINITY),
-            |b, p| if p.1 > b.1 { p } else { b },
-        );
     Ok(WallPressure {
+        features: PressureFeatures::of(&pressure),
+        reference_features: PressureFeatures::of(reference),
         pressure,
         rms,
-        peak,
         wall_time_s: started.elapsed().as_secs_f64(),
     })
 }
@@ -205,6 +272,28 @@ pub fn wall_pressure(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pressure_features_of_a_made_up_history() {
+        // rise through 0.3 at t* = 2.5, plateau 0.5, second peak 0.8 at 5.9
+        let series: Vec<(f64, f64)> = (0..800)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let p = if t < 2.0 {
+                    0.0
+                } else if t < 3.0 {
+                    0.6 * (t - 2.0)
+                } else {
+                    0.5 + 0.3 * (-((t - 5.9) / 0.1).powi(2)).exp()
+                };
+                (t, p)
+            })
+            .collect();
+        let f = PressureFeatures::of(&series);
+        assert!((f.rise_time - 2.5).abs() < 1e-9, "{f:?}");
+        assert!((f.plateau - 0.5).abs() < 1e-6, "{f:?}");
+        assert!((f.second_peak.0 - 5.9).abs() < 0.006 && (f.second_peak.1 - 0.8).abs() < 1e-3);
+    }
 
     #[test]
     fn shift_fit_recovers_a_known_shift() {

@@ -2,7 +2,7 @@
 //! pressure at P1 on the downstream wall of the Zhou/Buchner tank.
 
 use super::{read_xy_csv, Check, Paths, Section};
-use crate::fluid::validation::{martin_moyce, wall_pressure};
+use crate::fluid::validation::{self, martin_moyce, wall_pressure};
 use crate::integrate::Simulation;
 use crate::output::plot::{self, Series, SeriesStyle};
 use crate::scene::Scene;
@@ -24,11 +24,18 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
             .into(),
     );
     let reference = read_xy_csv(&paths.data("martin_moyce_1952_front.csv"))?;
-    let divisions: &[u32] = if quick { &[10, 20] } else { &[10, 20, 40] };
+    let height_reference = read_xy_csv(&paths.data("martin_moyce_1952_height.csv"))?;
+    let divisions: &[u32] = &[10, 20, 40];
     let mut rows = vec![
-        "| spacing | water particles | ΔT | RMS ΔZ | error T=1.5 | error T=2.0 | error T=2.5 | max abs(ρ/ρ0 − 1) | particles lost | steps | wall (s) |".to_string(),
-        "|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
+        "| spacing | water particles | ΔT | RMS ΔZ | error T=1.5 | error T=2.0 | error T=2.5 | RMS Δη (height) | max abs(ρ/ρ0 − 1) | particles lost | steps | wall (s) |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
     ];
+    let mut height_series = vec![Series {
+        label: "Martin & Moyce (1952)".into(),
+        points: height_reference.clone(),
+        colour: (0, 0, 0),
+        style: SeriesStyle::Markers,
+    }];
     let mut series = vec![Series {
         label: "Martin & Moyce (1952)".into(),
         points: reference.clone(),
@@ -44,17 +51,34 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         )
         .map_err(|e| e.to_string())?;
         let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
-        let r = martin_moyce(sim, A, &reference, 0.3).map_err(|e| e.to_string())?;
+        let r = match martin_moyce(sim, A, &reference, &height_reference, 0.3) {
+            Ok(r) => r,
+            Err(b) => {
+                rows.push(format!("| a/{n} | stopped: {b} | | | | | | | | | | |"));
+                if n == 20 {
+                    sec.checks.push(Check {
+                        name: "Martin & Moyce front, a/20".into(),
+                        reference: "Martin & Moyce 1952".into(),
+                        metric: "run".into(),
+                        value: format!("stopped: {b}"),
+                        tolerance: "—".into(),
+                        pass: Some(false),
+                    });
+                }
+                continue;
+            }
+        };
         let c = &r.comparison;
         let err = |t: f64| c.relative_error_near(t).unwrap_or(f64::NAN);
         rows.push(format!(
-            "| a/{n} | {} | {:.3} | {:.3} | {:.1}% | {:.1}% | {:.1}% | {:.3} | {} | {} | {:.1} |",
+            "| a/{n} | {} | {:.3} | {:.3} | {:.1}% | {:.1}% | {:.1}% | {:.3} | {:.3} | {} | {} | {:.1} |",
             r.water_particles_start,
             c.shift,
             c.rms,
             100.0 * err(1.5),
             100.0 * err(2.0),
             100.0 * err(2.5),
+            r.height_rms,
             r.density_error_max,
             r.water_particles_start - r.water_particles_end,
             r.steps,
@@ -79,6 +103,13 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
                 pass: Some(r.density_error_max < 0.01),
             });
         }
+        let tau_shift = c.shift / 2f64.sqrt();
+        height_series.push(Series {
+            label: format!("geosph, a/{n} (shifted by Δτ = {tau_shift:.2})"),
+            points: r.height.iter().map(|&(t, h)| (t + tau_shift, h)).collect(),
+            colour: colours[k % 3],
+            style: SeriesStyle::Line,
+        });
         series.push(Series {
             label: format!("geosph, a/{n} (shifted by ΔT = {:.2})", c.shift),
             points: r.front.iter().map(|&(t, z)| (t + c.shift, z)).collect(),
@@ -99,6 +130,21 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
     .map_err(|e| e.to_string())?;
     sec.figures
         .push((format!("figures/{file}"), "Surge front Z(T)".into()));
+    let file = "dam_break_martin_moyce_height.png";
+    plot::line_chart(
+        paths.figures().join(file),
+        "Dam break: residual column height at the back wall, Martin & Moyce (1952)",
+        "τ = t √(g/a)",
+        "η = h / 2a",
+        &height_series,
+        false,
+        false,
+    )
+    .map_err(|e| e.to_string())?;
+    sec.figures.push((
+        format!("figures/{file}"),
+        "Residual height η(τ) within a/10 of the back wall".into(),
+    ));
     sec.text.push(rows.join("\n"));
 
     // Buchner (2002) P1
@@ -112,13 +158,38 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
     let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
     match wall_pressure(sim, 0.6, [3.22, 0.16], 0.002, &p1) {
         Ok(w) => {
+            let (f, e) = (w.features, w.reference_features);
             sec.checks.push(Check {
-                name: format!("Buchner P1 pressure, dx = {dx} m"),
+                name: format!("Buchner P1 rise time, dx = {dx} m"),
                 reference: "Buchner 2002".into(),
-                metric: "RMS of p/(ρgH)".into(),
+                metric: format!("t* where p* first reaches {}", validation::RISE_LEVEL),
+                value: format!("{:.2} (experiment {:.2})", f.rise_time, e.rise_time),
+                tolerance: "±0.10".into(),
+                pass: Some((f.rise_time - e.rise_time).abs() <= 0.10),
+            });
+            sec.checks.push(Check {
+                name: format!("Buchner P1 plateau, dx = {dx} m"),
+                reference: "Buchner 2002".into(),
+                metric: format!(
+                    "mean p* over t* ∈ [{}, {}]",
+                    validation::PLATEAU.0,
+                    validation::PLATEAU.1
+                ),
+                value: format!("{:.3} (experiment {:.3})", f.plateau, e.plateau),
+                tolerance: "±10%".into(),
+                pass: Some((f.plateau - e.plateau).abs() <= 0.10 * e.plateau),
+            });
+            sec.checks.push(Check {
+                name: format!("Buchner P1 second peak, dx = {dx} m"),
+                reference: "Buchner 2002".into(),
+                metric: format!(
+                    "largest p* over t* ∈ [{}, {}] (at t*)",
+                    validation::SECOND_PEAK.0,
+                    validation::SECOND_PEAK.1
+                ),
                 value: format!(
-                    "{:.3} (peak {:.2} at t* = {:.2})",
-                    w.rms, w.peak.1, w.peak.0
+                    "{:.2} at {:.2} (experiment {:.2} at {:.2}); RMS of p* over the record {:.3}",
+                    f.second_peak.1, f.second_peak.0, e.second_peak.1, e.second_peak.0, w.rms
                 ),
                 tolerance: "—".into(),
                 pass: None,
