@@ -25,7 +25,9 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
     );
     let reference = read_xy_csv(&paths.data("martin_moyce_1952_front.csv"))?;
     let height_reference = read_xy_csv(&paths.data("martin_moyce_1952_height.csv"))?;
-    let divisions: &[u32] = &[10, 20, 40];
+    // three spacings with the case's shifting, and a/20 without it (the case keeps shifting on
+    // because this row is worse)
+    let runs: [(u32, bool); 4] = [(10, true), (20, true), (40, true), (20, false)];
     let mut rows = vec![
         "| spacing | water particles | ΔT | RMS ΔZ | error T=1.5 | error T=2.0 | error T=2.5 | RMS Δη (height) | max abs(ρ/ρ0 − 1) | particles lost | steps | wall (s) |".to_string(),
         "|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
@@ -43,19 +45,28 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         style: SeriesStyle::Markers,
     }];
     let colours = [(200, 30, 30), (30, 120, 30), (30, 60, 200)];
-    for (k, &n) in divisions.iter().enumerate() {
+    for (k, &(n, shifting)) in runs.iter().enumerate() {
         let dx = A / n as f64;
+        let label = if shifting {
+            format!("a/{n}")
+        } else {
+            format!("a/{n}, no shifting")
+        };
         let scene = Scene::load(
             &paths.case("dam_break_martin_moyce"),
-            &[format!("numerics.spacing={dx}"), "time.end=0.16".into()],
+            &[
+                format!("numerics.spacing={dx}"),
+                "time.end=0.16".into(),
+                format!("numerics.fluid.shifting={shifting}"),
+            ],
         )
         .map_err(|e| e.to_string())?;
         let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
         let r = match martin_moyce(sim, A, &reference, &height_reference, 0.3) {
             Ok(r) => r,
             Err(b) => {
-                rows.push(format!("| a/{n} | stopped: {b} | | | | | | | | | | |"));
-                if n == 20 {
+                rows.push(format!("| {label} | stopped: {b} | | | | | | | | | | |"));
+                if n == 20 && shifting {
                     sec.checks.push(Check {
                         name: "Martin & Moyce front, a/20".into(),
                         reference: "Martin & Moyce 1952".into(),
@@ -71,7 +82,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         let c = &r.comparison;
         let err = |t: f64| c.relative_error_near(t).unwrap_or(f64::NAN);
         rows.push(format!(
-            "| a/{n} | {} | {:.3} | {:.3} | {:.1}% | {:.1}% | {:.1}% | {:.3} | {:.3} | {} | {} | {:.1} |",
+            "| {label} | {} | {:.3} | {:.3} | {:.1}% | {:.1}% | {:.1}% | {:.3} | {:.3} | {} | {} | {:.1} |",
             r.water_particles_start,
             c.shift,
             c.rms,
@@ -84,6 +95,9 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
             r.steps,
             r.wall_time_s
         ));
+        if !shifting {
+            continue;
+        }
         if n == 20 {
             let worst = [1.5, 2.0, 2.5].iter().map(|&t| err(t)).fold(0.0, f64::max);
             sec.checks.push(Check {
