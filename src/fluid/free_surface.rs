@@ -5,7 +5,10 @@
 //! ∇·r_i below a threshold (1.5 by default) is on the free surface (Lee et al. 2008, J. Comput.
 //! Phys. 227:8417; Lind et al. 2012, J. Comput. Phys. 231:1499). Unlike a kernel-summed density
 //! test it stays selective when the particles are disordered (ECOSYSTEM.md: a density ratio
-//! of 0.99 flags 41% of jittered particles).
+//! of 0.99 flags 41% of jittered particles). A particle between the threshold and
+//! [`SCAN_BAND_TOP`] is also on the surface when the scan region on its open side is empty
+//! ([`scan_region_is_empty`]): wall particles fill the support of a particle in a corner, which
+//! then never falls below the threshold although air touches it.
 //!
 //! A connected group of pressure unknowns that touches no node of known pressure makes the
 //! pressure system singular (pressure is then defined up to a constant). Such a group — a drop
@@ -14,6 +17,38 @@
 
 use super::shao_lo2003_ppe::Node;
 use crate::neighbours::NeighbourList;
+use nalgebra::Vector2;
+
+/// Upper end of the band of ∇·r in which a particle is tested by [`scan_region_is_empty`]:
+/// walls fill part of a particle's support, so a particle in a floor or wall corner, or in a
+/// film one or two particles thick on a wall, reads ∇·r of 1.5–1.8 with open air beside it.
+/// Measured on Martin & Moyce (a/20, to T = 3): without the scan, max interior |ρ/ρ0 − 1| 0.23
+/// and a/40 lost a particle; band top 1.6: 0.14, front errors 9.5 / 0.0 / 1.6% at T = 1.5 / 2 /
+/// 2.5, a/40 kept every particle; 1.8: 0.12 but 12% at T = 1.5; 1.7 lost a particle at a/20.
+pub const SCAN_BAND_TOP: f64 = 1.6;
+
+/// The scan-region test of Marrone et al. (2010), Comput. Phys. Commun. 181:1303 ("Fast
+/// free-surface detection and level-set function definition in SPH solvers"): with n the unit
+/// vector towards the emptiest side (−∇C/|∇C|), the particle is on the free surface when no
+/// neighbour (water or wall) lies in the umbrella-shaped region made of the cone of half-angle
+/// π/4 about n within √2 h and the disc of radius h about x_i + h n. `offsets` are x_j − x_i
+/// of the neighbours.
+pub fn scan_region_is_empty(
+    normal: &Vector2<f64>,
+    h: f64,
+    offsets: impl IntoIterator<Item = Vector2<f64>>,
+) -> bool {
+    let tip = normal * h;
+    let cone_reach = std::f64::consts::SQRT_2 * h;
+    !offsets.into_iter().any(|x_ji| {
+        let r = x_ji.norm();
+        if r < cone_reach {
+            normal.dot(&x_ji) > r * std::f64::consts::FRAC_1_SQRT_2
+        } else {
+            (x_ji - tip).norm() < h
+        }
+    })
+}
 
 fn find(parent: &mut [u32], mut a: u32) -> u32 {
     while parent[a as usize] != a {
@@ -98,6 +133,30 @@ mod tests {
     use crate::kernel::{Kernel, KernelKind};
     use crate::neighbours::CellGrid;
     use nalgebra::Vector2;
+
+    #[test]
+    fn scan_region_sees_air_above_a_flat_surface_but_not_below_it() {
+        let (dx, h) = (0.1, 0.12);
+        // a particle on top of a half-plane lattice (rows y ≤ 0), and one two rows below the top
+        let lattice = |top: i32| {
+            let mut v = Vec::new();
+            for j in -3..=top {
+                for i in -3..=3 {
+                    if (i, j) != (0, 0) {
+                        v.push(Vector2::new(i as f64 * dx, j as f64 * dx));
+                    }
+                }
+            }
+            v
+        };
+        let up = Vector2::new(0.0, 1.0);
+        assert!(scan_region_is_empty(&up, h, lattice(0)));
+        assert!(!scan_region_is_empty(&up, h, lattice(2)));
+        // a neighbour inside the cone, and one only in the disc beyond it
+        assert!(!scan_region_is_empty(&up, h, [Vector2::new(0.05, 0.1)]));
+        assert!(!scan_region_is_empty(&up, h, [Vector2::new(0.08, 0.17)]));
+        assert!(scan_region_is_empty(&up, h, [Vector2::new(0.15, 0.05)]));
+    }
 
     #[test]
     fn two_sealed_blobs_get_one_anchor_each() {

@@ -334,7 +334,15 @@ impl FluidStage {
             .map(|n| {
                 if n >= nw {
                     Node::Excluded
-                } else if geometry[n].div_r < threshold {
+                } else if geometry[n].div_r < threshold
+                    || (geometry[n].div_r < free_surface::SCAN_BAND_TOP
+                        && geometry[n].grad_c.norm() > 0.0
+                        && free_surface::scan_region_is_empty(
+                            &(-geometry[n].grad_c.normalize()),
+                            kernel.h,
+                            row(n).map(|(_, pk)| -pk.x_ij),
+                        ))
+                {
                     Node::Fixed(0.0)
                 } else {
                     Node::Unknown
