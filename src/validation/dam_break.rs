@@ -4,7 +4,7 @@
 use super::{read_xy_csv, Check, Paths, Section};
 use crate::fluid::validation::{self, martin_moyce, wall_pressure};
 use crate::integrate::Simulation;
-use crate::output::plot::{self, Series, SeriesStyle};
+use crate::output::plot::{Series, SeriesStyle};
 use crate::scene::Scene;
 
 /// Base width of the Martin & Moyce column (m).
@@ -131,34 +131,22 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
             style: SeriesStyle::Line,
         });
     }
-    let file = "dam_break_martin_moyce_front.png";
-    plot::line_chart(
-        paths.figures().join(file),
+    sec.line_figure(
+        paths,
+        "dam_break_martin_moyce_front.png",
         "Dam break: surge front, Martin & Moyce (1952)",
-        "T = t √(2g/a)",
-        "Z = x / a",
+        ("T = t √(2g/a)", "Z = x / a"),
         &series,
-        false,
-        false,
-    )
-    .map_err(|e| e.to_string())?;
-    sec.figures
-        .push((format!("figures/{file}"), "Surge front Z(T)".into()));
-    let file = "dam_break_martin_moyce_height.png";
-    plot::line_chart(
-        paths.figures().join(file),
+        "Surge front Z(T)",
+    )?;
+    sec.line_figure(
+        paths,
+        "dam_break_martin_moyce_height.png",
         "Dam break: residual column height at the back wall, Martin & Moyce (1952)",
-        "τ = t √(g/a)",
-        "η = h / 2a",
+        ("τ = t √(g/a)", "η = h / 2a"),
         &height_series,
-        false,
-        false,
-    )
-    .map_err(|e| e.to_string())?;
-    sec.figures.push((
-        format!("figures/{file}"),
-        "Residual height η(τ) within a/10 of the back wall".into(),
-    ));
+        "Residual height η(τ) within a/10 of the back wall",
+    )?;
     sec.text.push(rows.join("\n"));
 
     // Buchner (2002) P1
@@ -208,12 +196,11 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
                 tolerance: "—".into(),
                 pass: None,
             });
-            let file = "dam_break_buchner_p1.png";
-            plot::line_chart(
-                paths.figures().join(file),
+            sec.line_figure(
+                paths,
+                "dam_break_buchner_p1.png",
                 "Dam break: pressure at P1 (0.16 m) on the downstream wall",
-                "t* = t √(g/H)",
-                "p* = p / (ρ g H)",
+                ("t* = t √(g/H)", "p* = p / (ρ g H)"),
                 &[
                     Series {
                         label: "Buchner (2002)".into(),
@@ -228,12 +215,8 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
                         style: SeriesStyle::Line,
                     },
                 ],
-                false,
-                false,
-            )
-            .map_err(|e| e.to_string())?;
-            sec.figures
-                .push((format!("figures/{file}"), "Wall pressure at P1".into()));
+                "Wall pressure at P1",
+            )?;
         }
         Err(b) => sec.checks.push(Check {
             name: format!("Buchner P1 pressure, dx = {dx} m"),

@@ -34,6 +34,34 @@ pub struct Section {
     pub figures: Vec<(String, String)>,
 }
 
+impl Section {
+    /// Draws a line chart (linear axes) into `validation/figures/FILE` and adds it to the
+    /// section with its caption.
+    pub fn line_figure(
+        &mut self,
+        paths: &Paths,
+        file: &str,
+        title: &str,
+        (x_label, y_label): (&str, &str),
+        series: &[crate::output::plot::Series],
+        caption: &str,
+    ) -> Result<(), String> {
+        crate::output::plot::line_chart(
+            paths.figures().join(file),
+            title,
+            x_label,
+            y_label,
+            series,
+            false,
+            false,
+        )
+        .map_err(|e| e.to_string())?;
+        self.figures
+            .push((format!("figures/{file}"), caption.to_string()));
+        Ok(())
+    }
+}
+
 /// Where validation reads data and writes results.
 pub struct Paths {
     /// The project root (holding `cases/` and `validation/`).
