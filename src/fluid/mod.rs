@@ -336,12 +336,11 @@ impl FluidStage {
                     Node::Excluded
                 } else if geometry[n].div_r < threshold
                     || (geometry[n].div_r < free_surface::SCAN_BAND_TOP
-                        && geometry[n].grad_c.norm() > 0.0
-                        && free_surface::scan_region_is_empty(
-                            &(-geometry[n].grad_c.normalize()),
-                            kernel.h,
-                            row(n).map(|(_, pk)| -pk.x_ij),
-                        ))
+                        && geometry[n].grad_c.try_normalize(0.0).is_some_and(|c| {
+                            let open_side = -c;
+                            let offsets = row(n).map(|(_, pk)| -pk.x_ij);
+                            free_surface::scan_region_is_empty(&open_side, kernel.h, offsets)
+                        }))
                 {
                     Node::Fixed(0.0)
                 } else {
