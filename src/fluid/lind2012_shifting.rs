@@ -13,8 +13,11 @@
 //! velocity-scaled coefficient D = A h |v_i| Δt of Skillen et al. (2013), Comput. Methods Appl.
 //! Mech. Eng. 265:163 (A = 2 by default), so that water at rest is not shifted, and cap |δr| at
 //! 0.2 dx. On the free surface and next to it (a particle with a free-surface neighbour) only the
-//! component tangential to the surface is kept, n = −∇C/|∇C| (Lind et al. 2012, section 3.3),
-//! so the surface does not diffuse outwards. Velocities are not re-interpolated to the shifted
+//! component tangential to the surface is kept (Lind et al. 2012, section 3.3), so the surface
+//! does not diffuse outwards. The normal comes from the plain concentration gradient Σ_j V_j ∇W_ij:
+//! taken from ∇C itself, which is parallel to the shift, it removed the whole shift, and pairs
+//! on the surface closed in to 0.2 dx with nothing to part them (Buchner tank at 0.02 m: surface
+//! particles at 1.28 ρ0 at 0.54 s). Velocities are not re-interpolated to the shifted
 //! positions (the shift is a fraction of a spacing per step; Lind et al. report the correction
 //! matters little for the dam break).
 
@@ -26,16 +29,18 @@ pub const PAIRING_N: i32 = 4;
 /// Largest shift per step, in spacings.
 pub const MAX_SHIFT: f64 = 0.2;
 
-/// The shift δr of one particle from its concentration gradient ∇C, the coefficient
-/// D = A h |v| Δt, and whether only the tangential part is kept.
-pub fn shift(grad_c: &Vector2<f64>, d: f64, surface: bool, dx: f64) -> Vector2<f64> {
+/// The shift δr of one particle from its concentration gradient ∇C and the coefficient
+/// D = A h |v| Δt; on and next to the free surface `surface_gradient` (the plain Σ_j V_j ∇W_ij,
+/// without the anti-pairing term) gives the normal whose component is removed.
+pub fn shift(
+    grad_c: &Vector2<f64>,
+    surface_gradient: Option<&Vector2<f64>>,
+    d: f64,
+    dx: f64,
+) -> Vector2<f64> {
     let mut dr = -grad_c * d;
-    if surface {
-        let g = grad_c.norm();
-        if g > 0.0 {
-            let n = grad_c / g;
-            dr -= n * n.dot(&dr);
-        }
+    if let Some(n) = surface_gradient.and_then(|g| g.try_normalize(0.0)) {
+        dr -= n * n.dot(&dr);
     }
     let len = dr.norm();
     if len > MAX_SHIFT * dx {
@@ -51,9 +56,10 @@ mod tests {
     #[test]
     fn surface_shift_is_tangential_and_capped() {
         let g = Vector2::new(3.0, 4.0);
-        let s = shift(&g, 1e-3, true, 1.0);
-        assert!(s.dot(&g).abs() < 1e-15);
-        let big = shift(&g, 10.0, false, 0.01);
+        let normal = Vector2::new(0.0, 1.0);
+        let s = shift(&g, Some(&normal), 1e-3, 1.0);
+        assert!(s.y.abs() < 1e-15 && (s.x + 3e-3).abs() < 1e-15);
+        let big = shift(&g, None, 10.0, 0.01);
         assert!((big.norm() - 0.2 * 0.01).abs() < 1e-15);
         assert!(big.dot(&g) < 0.0, "down the concentration gradient");
     }

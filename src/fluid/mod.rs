@@ -188,7 +188,11 @@ struct PairKernel {
 struct Geometry {
     kernel_sum: f64,
     div_r: f64,
+    /// ∇C with Lind et al.'s anti-pairing term (drives the shifting).
     grad_c: Vector2<f64>,
+    /// Σ_j V_j ∇_i W_ij, the plain concentration gradient: −(its direction) is the outward
+    /// surface normal.
+    grad_c_plain: Vector2<f64>,
     /// Kernel-gradient correction L_i = (Σ_j V_j x_ji ⊗ ∇_i W_ij)⁻¹ (Bonet & Lok 1999), the
     /// identity where that matrix is near singular.
     correction: Matrix2<f64>,
@@ -315,6 +319,7 @@ impl FluidStage {
                         + lind2012_shifting::PAIRING_R
                             * (pk.w / w_dx).powi(lind2012_shifting::PAIRING_N);
                     geo.grad_c += pk.grad * (vol * pairing);
+                    geo.grad_c_plain += pk.grad * vol;
                 }
                 // a near-singular matrix (a lone particle or a thin jet): no correction
                 geo.correction = match m.try_inverse() {
@@ -330,17 +335,22 @@ impl FluidStage {
 
         // free surface and the roles of the nodes
         let threshold = self.options.free_surface_threshold;
+        let sparse_sum = self.options.free_surface_density_ratio * self.lattice_sum;
         let mut nodes: Vec<Node> = (0..n_nodes)
             .map(|n| {
                 if n >= nw {
                     Node::Excluded
                 } else if geometry[n].div_r < threshold
+                    || geometry[n].kernel_sum < sparse_sum
                     || (geometry[n].div_r < free_surface::SCAN_BAND_TOP
-                        && geometry[n].grad_c.try_normalize(0.0).is_some_and(|c| {
-                            let open_side = -c;
-                            let offsets = row(n).map(|(_, pk)| -pk.x_ij);
-                            free_surface::scan_region_is_empty(&open_side, kernel.h, offsets)
-                        }))
+                        && geometry[n]
+                            .grad_c_plain
+                            .try_normalize(0.0)
+                            .is_some_and(|c| {
+                                let open_side = -c;
+                                let offsets = row(n).map(|(_, pk)| -pk.x_ij);
+                                free_surface::scan_region_is_empty(&open_side, kernel.h, offsets)
+                            }))
                 {
                     Node::Fixed(0.0)
                 } else {
@@ -526,7 +536,12 @@ impl FluidStage {
                 let mut x = nodes_x[i] + v * dt;
                 if shifting {
                     let d = a_shift * h * v.norm() * dt;
-                    x += lind2012_shifting::shift(&geometry[i].grad_c, d, near_surface[i], dx);
+                    x += lind2012_shifting::shift(
+                        &geometry[i].grad_c,
+                        near_surface[i].then_some(&geometry[i].grad_c_plain),
+                        d,
+                        dx,
+                    );
                 }
                 // backstop: a particle that would end behind a wall face is reflected
                 let mut hit = false;

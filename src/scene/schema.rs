@@ -166,6 +166,11 @@ pub struct FluidNumerics {
     /// fluid in 2D) is below this value (Lee et al. 2008; Lind et al. 2012).
     #[serde(default = "default_free_surface_threshold")]
     pub free_surface_threshold: f64,
+    /// A water particle is also on the free surface when its kernel-summed density (water and
+    /// wall neighbours) is below this fraction of ρ0: a film one or two particles thick on a
+    /// wall, whose support the walls fill, reads ∇·r near 2 (0 turns the test off).
+    #[serde(default = "default_free_surface_density_ratio")]
+    pub free_surface_density_ratio: f64,
     /// CG stops when ‖b − A p‖ ≤ tolerance ‖b‖.
     #[serde(default = "default_cg_tolerance")]
     pub cg_tolerance: f64,
@@ -190,6 +195,7 @@ impl Default for FluidNumerics {
             ppe_source: PpeSource::default(),
             blend_weight: default_blend_weight(),
             free_surface_threshold: default_free_surface_threshold(),
+            free_surface_density_ratio: default_free_surface_density_ratio(),
             cg_tolerance: default_cg_tolerance(),
             cg_max_iterations: default_cg_max_iterations(),
             preconditioner: PpeSolver::default(),
@@ -205,6 +211,9 @@ fn default_blend_weight() -> f64 {
 }
 fn default_free_surface_threshold() -> f64 {
     1.5
+}
+fn default_free_surface_density_ratio() -> f64 {
+    0.95
 }
 fn default_cg_tolerance() -> f64 {
     1e-6

@@ -242,6 +242,12 @@ fn check_water(scene: &Scene) -> Check {
             ),
         );
     }
+    within(
+        "numerics.fluid.free_surface_density_ratio",
+        f.free_surface_density_ratio,
+        0.0,
+        0.99,
+    )?;
     if !(f.cg_tolerance > 0.0 && f.cg_tolerance < 1.0) {
         return fail(
             "numerics.fluid.cg_tolerance",
