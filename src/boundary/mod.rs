@@ -41,10 +41,9 @@ pub fn relative_velocity<const D: usize>(
 ) -> SVector<f64, D> {
     match walls.slip[b] {
         Slip::NoSlip => {
-            let n = &walls.normal[b];
             let d_b = walls.face_distance[b];
             // distance of the soil particle in front of the face (kept ≥ dx/2 so β stays bounded)
-            let d_a = (n.dot(&(x_a - walls.position[b])) - d_b).max(0.5 * dx);
+            let d_a = walls.distance_in_front(b, x_a).max(0.5 * dx);
             v_a * (1.0 + d_b / d_a).min(BETA_MAX)
         }
         Slip::FreeSlip => v_a - walls.velocity[b],

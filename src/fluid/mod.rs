@@ -20,7 +20,7 @@
 //! 5. corrector v^{n+1} = v* − Δt ∇p/ρ0 with ∇p_i = L_i Σ_j V_j (p_j − p_i) ∇_i W_ij (the
 //!    difference form, with the kernel-gradient correction L_i of Bonet & Lok 1999, Comput.
 //!    Methods Appl. Mech. Eng. 180:97, so a truncated kernel at the surface reads a linear field
-//!    exactly);
+//!    exactly), plus the walls' push-back below;
 //! 6. x^{n+1} = x^n + Δt v^{n+1}, then Lind et al. (2012) shifting ([`lind2012_shifting`]) from
 //!    ∇C at x^n;
 //! 7. no-penetration backstop: a particle that would end behind the face of a neighbouring wall
@@ -48,10 +48,31 @@
 //! Pressure on the free surface is zero; every connected body of water keeps at least one such
 //! particle.
 //!
-//! Source term: the cases use the `blend` source, ∇·v*/Δt + 0.1 (ρ0 − ρ)/(ρ0 Δt²): with the
-//! velocity divergence alone the density drifts without restoring force (the hydrostatic tank's
-//! layers below the surface expanded by 6% in 0.6 s and its pressure error reached 0.2 ρgH at
-//! 2 s; with the blend 0.022 ρgH).
+//! Walls' push-back: the difference form reads no force from a wall whose pressure mirrors the
+//! particle's own, so nothing but the water behind it kept a particle off a wall, and a film one
+//! or two particles thick on a wall (4 water neighbours, the walls filling the rest of its
+//! support) was driven into the face and along it: at 0.18 dx from the face, 150 kPa, 11 m/s up
+//! the downstream wall of the Buchner tank, until it left the domain. A particle with a wall
+//! particle in its support and p_i > 0 therefore takes the extra term of the symmetric
+//! (momentum-conserving) form Σ_j V_j (p_i + p_j) ∇_i W_ij, that is 2 p_i ∇C_i with
+//! ∇C_i = Σ_j V_j ∇_i W_ij over water and walls, as Adami et al.'s walls do in weakly
+//! compressible SPH. It vanishes on a lattice (∇C = 0) and pushes a particle that comes closer
+//! to a face than the lattice's dx/2 back out. In the free-surface band (on the surface or next
+//! to it) ∇C comes from the missing air and the term lifts the top layers along a wall
+//! (hydrostatic tank: 1184 Pa error against 147 Pa allowed), so there it acts only within
+//! [`PUSH_BACK_LAYER`] dx of a face. Measured on the Buchner tank at 0.02 m over six runs that
+//! differ only in where their steps land (frame times): 2 of 6 reached 1.7 s without it, 5 of 6
+//! with it (3 of 6 with the term for interior particles only, 3 of 6 for the band only).
+//!
+//! Source term: the cases use the `blend` source, ∇·v*/Δt + 0.1 (ρ0 − ρ)/(ρ0 Δt Δt_s): with
+//! the velocity divergence alone the density drifts without restoring force (the hydrostatic
+//! tank's layers below the surface expanded by 6% in 0.6 s and its pressure error reached
+//! 0.2 ρgH at 2 s; with the blend 0.022 ρgH). Δt_s is the stable step, which Δt equals except
+//! on a step shortened to land on an output time: the density term moves a particle by a
+//! fixed fraction of its density error per step whatever the step, so with Δt² a step of 8 µs
+//! (against 1 ms) turned that move into a velocity of metres per second — the whole Buchner tank
+//! at −10 MPa and particles shot out (measured); with Δt Δt_s the term's velocity does not
+//! depend on how short the step is.
 //!
 //! Time step (no sound speed): Δt = min(CFL h/|v|_max, 0.1 √(h/|a|_max), 0.125 h²/ν), with
 //! |a|_max the largest explicit (body force and viscous) acceleration of the last step, at least
@@ -79,6 +100,10 @@ use std::time::Instant;
 
 /// Δt ≤ ACCELERATION_FACTOR √(h/|a|).
 const ACCELERATION_FACTOR: f64 = 0.1;
+
+/// A particle in the free-surface band takes the walls' push-back only this close to a wall
+/// face, in spacings (the lattice puts water dx/2 in front of it); see the module documentation.
+const PUSH_BACK_LAYER: f64 = 0.45;
 
 /// Pressure-solve statistics of a run.
 #[derive(Clone, Copy, Debug, Default)]
@@ -249,13 +274,16 @@ impl FluidStage {
         dt
     }
 
-    /// Advances the water by `dt` under gravity `g`; walls are fixed.
+    /// Advances the water by `dt` under gravity `g`; walls are fixed. `stable_dt` is the step
+    /// the stability limits allow (`dt` is shorter when a step lands on an output time): the
+    /// density-invariance term relaxes over it (see the module documentation).
     pub fn step(
         &mut self,
         water: &mut FluidSet<2>,
         walls: &WallSet<2>,
         g: &Vector2<f64>,
         dt: f64,
+        stable_dt: f64,
     ) -> Result<(), FluidError> {
         let t0 = Instant::now();
         let nw = water.len();
@@ -410,6 +438,7 @@ impl FluidStage {
             PpeSource::Blend => self.options.blend_weight,
         };
         let mass = rho0 * vol;
+        let relaxation_dt = stable_dt.max(dt);
         let wall_v_star = g * dt;
         let pair_c = 8.0 * mass / (4.0 * rho0 * rho0);
         let weight = mass * pair_c;
@@ -433,7 +462,7 @@ impl FluidStage {
                 }
                 let mut s = div / dt;
                 if gamma > 0.0 {
-                    s += gamma * (rho0 - water.density[i]) / (rho0 * dt * dt);
+                    s += gamma * (rho0 - water.density[i]) / (rho0 * dt * relaxation_dt);
                 }
                 -mass * s + wall_flux
             })
@@ -530,7 +559,18 @@ impl FluidStage {
                     };
                     grad_p += pk.grad * (vol * (p_j - p_i));
                 }
-                let mut v = v_star[i] - geometry[i].correction * grad_p * (dt / rho0);
+                let mut grad_p = geometry[i].correction * grad_p;
+                // the walls' push-back: the symmetric form's extra term 2 p_i ∇C_i
+                if p_i > 0.0 {
+                    let face = row(i)
+                        .filter(|(j, _)| *j >= nw)
+                        .map(|(j, _)| walls.distance_in_front(j - nw, &nodes_x[i]))
+                        .fold(f64::INFINITY, f64::min);
+                    if face.is_finite() && (!near_surface[i] || face < PUSH_BACK_LAYER * dx) {
+                        grad_p += geometry[i].grad_c_plain * (2.0 * p_i);
+                    }
+                }
+                let mut v = v_star[i] - grad_p * (dt / rho0);
                 // the explicit (body force and viscous) acceleration; the pressure is implicit
                 let accel = (v_star[i] - water.velocity[i]).norm() / dt;
                 let mut x = nodes_x[i] + v * dt;
@@ -551,7 +591,7 @@ impl FluidStage {
                     }
                     let b = j - nw;
                     let n = walls.normal[b];
-                    let s = n.dot(&(x - walls.position[b])) - walls.face_distance[b];
+                    let s = walls.distance_in_front(b, &x);
                     if s < 0.0 {
                         x -= n * (2.0 * s);
                         let vn = v.dot(&n);

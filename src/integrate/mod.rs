@@ -252,10 +252,23 @@ impl Simulation {
     }
 
     /// Advances the state by one stable time step (never past `t_stop`); returns dt.
+    ///
+    /// The steps land on `t_stop` without a sliver: when less than two stable steps remain,
+    /// the rest is split into two equal steps, so a step is never much shorter than half the
+    /// stable one. A sliver of a step (8 µs against 1 ms, measured) makes the water's pressure,
+    /// which scales with 1/Δt for the divergence left from the last step, spike in the frame
+    /// written at that time.
     pub fn step(&mut self, t_stop: f64) -> Result<f64, Breakdown> {
         let stable = self.stable_dt();
+        let remaining = (t_stop - self.time).max(1e-300);
         // a step shortened to land on an output time does not count as the stable step
-        let dt = stable.min((t_stop - self.time).max(1e-300));
+        let dt = if remaining <= stable {
+            remaining
+        } else if remaining < 2.0 * stable {
+            0.5 * remaining
+        } else {
+            stable
+        };
         if self.soil_stage.is_none() && self.fluid_stage.is_none() {
             self.time += dt;
             self.steps += 1;
@@ -267,7 +280,7 @@ impl Simulation {
         if let Some(fluid) = self.fluid_stage.as_mut() {
             if self.damping == 0.0 {
                 let g = self.gravity * self.gravity_scale;
-                fluid.step(&mut self.water, &self.walls, &g, dt).map_err(
+                fluid.step(&mut self.water, &self.walls, &g, dt, stable).map_err(
                     |FluidError::Solver(e)| Breakdown::PressureSolve {
                         step: self.steps,
                         message: e.to_string(),

@@ -87,6 +87,12 @@ impl<const D: usize> WallSet<D> {
         self.position.is_empty()
     }
 
+    /// Signed distance of the point `x` in front of the face of wall particle `b` (negative
+    /// behind it).
+    pub fn distance_in_front(&self, b: usize, x: &SVector<f64, D>) -> f64 {
+        self.normal[b].dot(&(x - self.position[b])) - self.face_distance[b]
+    }
+
     fn push(&mut self, x: SVector<f64, D>, n: SVector<f64, D>, d: f64, slip: Slip) {
         self.id.push(self.position.len() as u32);
         self.position.push(x);
