@@ -63,6 +63,9 @@ pub struct Summary {
     pub fluid_stage_detail_s: Option<crate::fluid::FluidTimers>,
     /// Largest |ρ/ρ0 − 1| of interior water particles over the run (kernel-summed density).
     pub water_density_error_max: f64,
+    /// Water particles the no-penetration backstop had to put back in front of a wall face
+    /// (the wall treatment normally keeps them off it; see `crate::fluid`).
+    pub water_wall_guard_hits: u64,
     #[serde(rename = "kinetic_energy_final_J")]
     pub kinetic_energy_final: f64,
     pub max_displacement_m: f64,
@@ -140,6 +143,7 @@ fn summarise(
         }),
         fluid_stage_detail_s: fluid.map(|f| f.timers),
         water_density_error_max: fluid.map_or(0.0, |f| f.max_density_error),
+        water_wall_guard_hits: fluid.map_or(0, |f| f.wall_guard_hits),
         kinetic_energy_final: sim.kinetic_energy() + sim.water_kinetic_energy(),
         max_displacement_m: sim.max_displacement(),
         max_plastic_strain: sim.soil.plastic_strain.iter().copied().fold(0.0, f64::max),

@@ -224,3 +224,117 @@ fn martin_moyce_front_at_coarse_spacing() {
     // today (0.23 at a/20: particles pressed to within 0.1–0.2 dx of a wall face, which the
     // Neumann wall does not push back, and pairs in the interior); reported, not asserted
 }
+
+#[test]
+fn steps_land_on_a_stop_time_without_a_sliver() {
+    let mut sim = Simulation::new(common::shipped("hydrostatic_tank", &[])).unwrap();
+    let stable = sim.stable_dt();
+    let stop = 1.5 * stable;
+    let first = sim.step(stop).unwrap();
+    assert!(
+        (first - 0.75 * stable).abs() < 1e-9 * stable,
+        "first step {first}, stable {stable}"
+    );
+    let second = sim.step(stop).unwrap();
+    assert!(
+        second > 0.7 * stable,
+        "second step {second}, stable {stable}"
+    );
+    assert!((sim.time - stop).abs() < 1e-12 * stop);
+}
+
+#[test]
+fn a_block_thrown_at_a_wall_stays_in_front_of_its_face() {
+    // a 0.2 m x 0.1 m block moving at 3 m/s onto the right wall of a tank: the wall must stop
+    // it by pressure, with every particle kept in front of the face and the backstop idle
+    let dir = common::temp_dir("thrown-block");
+    let case = common::write_case(
+        &dir,
+        "thrown",
+        r#"
+title = "block thrown at a wall"
+[time]
+end = 0.12
+output_interval = 0.12
+[numerics]
+spacing = 0.01
+[numerics.fluid]
+ppe_source = "blend"
+preconditioner = "mic0"
+[water_material]
+density = 1000.0
+kinematic_viscosity = 1.0e-6
+[[water]]
+shape = "rectangle"
+min = [0.2, 0.0]
+max = [0.4, 0.1]
+[[wall]]
+shape = "box"
+min = [-0.04, -0.04]
+max = [0.54, 0.0]
+normal = [0.0, 1.0]
+slip = "free_slip"
+[[wall]]
+shape = "box"
+min = [0.5, 0.0]
+max = [0.54, 0.5]
+normal = [-1.0, 0.0]
+slip = "free_slip"
+"#,
+    );
+    let scene = geosph::scene::Scene::load(&case, &[]).unwrap();
+    let mut sim = Simulation::new(scene).unwrap();
+    for v in sim.water.velocity.iter_mut() {
+        *v = Vector2::new(3.0, 0.0);
+    }
+    let dx = sim.spacing();
+    let mut closest = f64::INFINITY;
+    while sim.time < 0.12 - 1e-12 {
+        sim.step(0.12).unwrap();
+        let right = sim
+            .water
+            .position
+            .iter()
+            .map(|x| x.x)
+            .fold(f64::MIN, f64::max);
+        closest = closest.min(0.5 - right);
+    }
+    let hits = sim.fluid_stage.as_ref().unwrap().wall_guard_hits;
+    println!(
+        "thrown block: closest {:.3} dx from the face, {hits} backstop hits, {} steps",
+        closest / dx,
+        sim.steps
+    );
+    assert_eq!(hits, 0);
+    assert!(closest > 0.2 * dx, "{:.3} dx from the face", closest / dx);
+}
+
+#[test]
+fn a_wall_pushes_back_a_particle_pressed_into_its_face() {
+    // a bottom-row particle of the still tank, 0.5 m under water, moved from dx/2 to 0.15 dx
+    // above the floor's face: the walls' push-back must lift it back towards dx/2 without the
+    // no-penetration backstop
+    let mut sim = Simulation::new(common::shipped("hydrostatic_tank", &[])).unwrap();
+    let dx = sim.spacing();
+    let i = (0..sim.water.len())
+        .min_by(|&a, &b| {
+            let d = |k: usize| (sim.water.position[k] - Vector2::new(0.5, 0.0)).norm();
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
+    assert!((sim.water.position[i].y - 0.5 * dx).abs() < 1e-9);
+    sim.water.position[i].y = 0.15 * dx;
+    for _ in 0..40 {
+        sim.step(1.0).unwrap();
+    }
+    let y = sim.water.position[i].y;
+    let hits = sim.fluid_stage.as_ref().unwrap().wall_guard_hits;
+    println!(
+        "pressed particle after {} steps ({:.3} s): {:.3} dx above the face, {hits} backstop hits",
+        sim.steps,
+        sim.time,
+        y / dx
+    );
+    assert_eq!(hits, 0);
+    assert!(y > 0.35 * dx, "still {:.3} dx above the face", y / dx);
+}

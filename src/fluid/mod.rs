@@ -11,7 +11,8 @@
 //! 3. predictor v* = v^n + Δt (g + ν ∇²v^n), the laminar viscosity of Morris, Fox & Zhu (1997),
 //!    J. Comput. Phys. 136:214: ν ∇²v_i = Σ_j m_j 2ν/ρ0 F_ij v_ij with F_ij as in
 //!    [`shao_lo2003_ppe`]; at a no-slip wall v_ij is Morris's extrapolated relative velocity
-//!    ([`crate::boundary::relative_velocity`]), a free-slip wall adds no shear;
+//!    ([`crate::boundary::relative_velocity`]), a free-slip wall adds no shear; then wall
+//!    contact (below);
 //! 4. the pressure Poisson equation ∇·(∇p/ρ0) = s_i, s_i = ∇·v*_i/Δt (+ γ (ρ0 − ρ_i)/(ρ0 Δt²),
 //!    see [`crate::scene::PpeSource`]), with the SPH divergence
 //!    ∇·v*_i = Σ_j V_j (v*_j − v*_i)·∇_i W_ij, assembled as A = −m_i L_ij (unknowns in the
@@ -48,6 +49,16 @@
 //! Pressure on the free surface is zero; every connected body of water keeps at least one such
 //! particle.
 //!
+//! Wall contact: a particle that comes closer than [`CONTACT_LAYER`] = 0.4 dx to a wall face
+//! (the lattice puts water dx/2 in front of it) may not move further in: in v* its velocity
+//! into the face is replaced by a recovery velocity [`CONTACT_RECOVERY`] (0.4 dx − d)/Δt out of
+//! it, before the pressure solve, so the PPE sees that particle stopped by the wall and the
+//! water behind it builds the impact pressure. It is what a free-slip wall's v·n = 0 means for
+//! the first layer. Without it a surface particle (p = 0) reached the face before any pressure
+//! could act: a 0.2 m × 0.1 m block thrown at a wall at 3 m/s ended 0.000 dx from the face with 6
+//! backstop reflections (with it: 0.27 dx, none); at 0.5 dx (the lattice's own standoff) it held
+//! the hydrostatic tank's bottom layer kinematically (pressure error 983 Pa against 147 allowed).
+//!
 //! Walls' push-back: the difference form reads no force from a wall whose pressure mirrors the
 //! particle's own, so nothing but the water behind it kept a particle off a wall, and a film one
 //! or two particles thick on a wall (4 water neighbours, the walls filling the rest of its
@@ -61,8 +72,10 @@
 //! to it) ∇C comes from the missing air and the term lifts the top layers along a wall
 //! (hydrostatic tank: 1184 Pa error against 147 Pa allowed), so there it acts only within
 //! [`PUSH_BACK_LAYER`] dx of a face. Measured on the Buchner tank at 0.02 m over six runs that
-//! differ only in where their steps land (frame times): 2 of 6 reached 1.7 s without it, 5 of 6
-//! with it (3 of 6 with the term for interior particles only, 3 of 6 for the band only).
+//! differ only in where their steps land (frame times), to 1.7 s: with neither wall contact
+//! nor push-back 2 of 6 runs kept every particle; push-back alone 5 of 6 (3 of 6 with it for
+//! interior particles only, 3 of 6 for the band only); wall contact alone 2 of 6; both 6 of 6,
+//! and 5 of 6 on six other landings.
 //!
 //! Source term: the cases use the `blend` source, ∇·v*/Δt + 0.1 (ρ0 − ρ)/(ρ0 Δt Δt_s): with
 //! the velocity divergence alone the density drifts without restoring force (the hydrostatic
@@ -100,6 +113,33 @@ use std::time::Instant;
 
 /// Δt ≤ ACCELERATION_FACTOR √(h/|a|).
 const ACCELERATION_FACTOR: f64 = 0.1;
+
+/// Wall contact: a particle closer than CONTACT_LAYER dx to a wall face may not move further in,
+/// and moves out at CONTACT_RECOVERY of its shortfall per step (see the module documentation).
+const CONTACT_LAYER: f64 = 0.4;
+const CONTACT_RECOVERY: f64 = 0.1;
+
+/// Wall contact on the predicted velocity `v` of a water particle at `x` against wall
+/// particle `b`: within CONTACT_LAYER dx of b's face the velocity into the face is replaced by
+/// a recovery velocity CONTACT_RECOVERY (CONTACT_LAYER dx − d)/Δt out of it.
+fn keep_off_wall(
+    v: &mut Vector2<f64>,
+    walls: &WallSet<2>,
+    b: usize,
+    x: &Vector2<f64>,
+    dx: f64,
+    dt: f64,
+) {
+    let d = walls.distance_in_front(b, x);
+    if d < CONTACT_LAYER * dx {
+        let n = walls.normal[b];
+        let out = CONTACT_RECOVERY * (CONTACT_LAYER * dx - d) / dt;
+        let vn = v.dot(&n);
+        if vn < out {
+            *v += n * (out - vn);
+        }
+    }
+}
 
 /// A particle in the free-surface band takes the walls' push-back only this close to a wall
 /// face, in spacings (the lattice puts water dx/2 in front of it); see the module documentation.
@@ -403,6 +443,7 @@ impl FluidStage {
 
         // predictor: gravity and Morris et al. (1997) laminar viscosity
         let nu = self.viscosity;
+
         let v_star: Vec<Vector2<f64>> = (0..nw)
             .into_par_iter()
             .map(|i| {
@@ -427,7 +468,13 @@ impl FluidStage {
                         lap += v_ij * (vol * 2.0 * pk.f);
                     }
                 }
-                water.velocity[i] + (g + lap * nu) * dt
+                let mut v = water.velocity[i] + (g + lap * nu) * dt;
+                for (j, _) in row(i) {
+                    if j >= nw {
+                        keep_off_wall(&mut v, walls, j - nw, &nodes_x[i], dx, dt);
+                    }
+                }
+                v
             })
             .collect();
 

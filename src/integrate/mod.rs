@@ -280,12 +280,12 @@ impl Simulation {
         if let Some(fluid) = self.fluid_stage.as_mut() {
             if self.damping == 0.0 {
                 let g = self.gravity * self.gravity_scale;
-                fluid.step(&mut self.water, &self.walls, &g, dt, stable).map_err(
-                    |FluidError::Solver(e)| Breakdown::PressureSolve {
+                fluid
+                    .step(&mut self.water, &self.walls, &g, dt, stable)
+                    .map_err(|FluidError::Solver(e)| Breakdown::PressureSolve {
                         step: self.steps,
                         message: e.to_string(),
-                    },
-                )?;
+                    })?;
             }
         }
         let t0 = Instant::now();
