@@ -32,18 +32,33 @@ pub fn sample_run(
     sim: &mut Simulation,
     end: f64,
     interval: f64,
-    mut f: impl FnMut(&Simulation) -> f64,
+    f: impl FnMut(&Simulation) -> f64,
 ) -> Result<Vec<(f64, f64)>, Breakdown> {
+    match sample_until_breakdown(sim, end, interval, f) {
+        (samples, None) => Ok(samples),
+        (_, Some(b)) => Err(b),
+    }
+}
+
+/// As [`sample_run`], but a run that stops itself keeps the samples taken until then.
+pub fn sample_until_breakdown(
+    sim: &mut Simulation,
+    end: f64,
+    interval: f64,
+    mut f: impl FnMut(&Simulation) -> f64,
+) -> (Vec<(f64, f64)>, Option<Breakdown>) {
     let mut out = vec![(sim.time, f(sim))];
     let mut next = interval;
     while sim.time < end * (1.0 - 1e-12) {
-        sim.step(next.min(end))?;
+        if let Err(b) = sim.step(next.min(end)) {
+            return (out, Some(b));
+        }
         if sim.time >= next - 1e-12 * end {
             out.push((sim.time, f(sim)));
             next += interval;
         }
     }
-    Ok(out)
+    (out, None)
 }
 
 /// A simulated series against an experimental one, after a fitted time shift.
@@ -188,8 +203,10 @@ pub const PLATEAU: (f64, f64) = (3.3, 4.6);
 pub const SECOND_PEAK: (f64, f64) = (5.4, 6.4);
 
 impl PressureFeatures {
-    /// The features of a series sorted by t* (NaN where it does not reach a window).
+    /// The features of a series sorted by t* (NaN where it does not reach a level, or does not
+    /// cover a window to its end).
     pub fn of(series: &[(f64, f64)]) -> Self {
+        let last = series.last().map_or(f64::NEG_INFINITY, |p| p.0);
         let rise_time = series
             .windows(2)
             .find(|w| w[0].1 < RISE_LEVEL && w[1].1 >= RISE_LEVEL)
@@ -198,8 +215,13 @@ impl PressureFeatures {
             });
         let within = |(lo, hi): (f64, f64)| series.iter().filter(move |p| p.0 >= lo && p.0 <= hi);
         let n = within(PLATEAU).count();
-        let plateau = within(PLATEAU).map(|p| p.1).sum::<f64>() / n as f64;
+        let plateau = if last >= PLATEAU.1 {
+            within(PLATEAU).map(|p| p.1).sum::<f64>() / n as f64
+        } else {
+            f64::NAN
+        };
         let second_peak = within(SECOND_PEAK)
+            .filter(|_| last >= SECOND_PEAK.1)
             .copied()
             .fold((f64::NAN, f64::NAN), |b, p| {
                 if b.1.is_nan() || p.1 > b.1 {
@@ -226,6 +248,8 @@ pub struct WallPressure {
     /// The simulated and the experimental features.
     pub features: PressureFeatures,
     pub reference_features: PressureFeatures,
+    /// Why and at what t* the run stopped itself before its end (the record goes up to there).
+    pub stopped: Option<(f64, String)>,
     pub wall_time_s: f64,
 }
 
@@ -237,21 +261,21 @@ pub fn wall_pressure(
     point: [f64; 2],
     interval: f64,
     reference: &[(f64, f64)],
-) -> Result<WallPressure, Breakdown> {
+) -> WallPressure {
     let started = std::time::Instant::now();
     let g = sim.gravity.norm();
     let rho = sim.scene.case.water_material.density;
     let end = sim.scene.case.time.end;
     let kernel = sim.kernel;
     let p = Vector2::new(point[0], point[1]);
-    let raw = sample_run(&mut sim, end, interval, |s| {
+    let (raw, breakdown) = sample_until_breakdown(&mut sim, end, interval, |s| {
         let v = water_pressure(&s.water, &p, &kernel);
         if v.is_finite() {
             v
         } else {
             0.0
         }
-    })?;
+    });
     let ts = (g / height).sqrt();
     let pressure: Vec<(f64, f64)> = raw
         .iter()
@@ -260,13 +284,14 @@ pub fn wall_pressure(
     let pts = compare_at_shift(&pressure, reference, 0.0);
     let rms =
         (pts.iter().map(|p| (p.1 - p.2).powi(2)).sum::<f64>() / pts.len().max(1) as f64).sqrt();
-    Ok(WallPressure {
+    WallPressure {
         features: PressureFeatures::of(&pressure),
         reference_features: PressureFeatures::of(reference),
         pressure,
         rms,
+        stopped: breakdown.map(|b| (sim.time * ts, b.to_string())),
         wall_time_s: started.elapsed().as_secs_f64(),
-    })
+    }
 }
 
 #[cfg(test)]

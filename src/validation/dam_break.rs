@@ -158,74 +158,94 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
     )
     .map_err(|e| e.to_string())?;
     let sim = Simulation::new(scene).map_err(|e| e.to_string())?;
-    match wall_pressure(sim, 0.6, [3.22, 0.16], 0.002, &p1) {
-        Ok(w) => {
-            let (f, e) = (w.features, w.reference_features);
-            sec.checks.push(Check {
-                name: format!("Buchner P1 rise time, dx = {dx} m"),
-                reference: "Buchner 2002".into(),
-                metric: format!("t* where p* first reaches {}", validation::RISE_LEVEL),
-                value: format!("{:.2} (experiment {:.2})", f.rise_time, e.rise_time),
-                tolerance: "±0.10".into(),
-                pass: Some((f.rise_time - e.rise_time).abs() <= 0.10),
-            });
-            sec.checks.push(Check {
-                name: format!("Buchner P1 plateau, dx = {dx} m"),
-                reference: "Buchner 2002".into(),
-                metric: format!(
-                    "mean p* over t* ∈ [{}, {}]",
-                    validation::PLATEAU.0,
-                    validation::PLATEAU.1
-                ),
-                value: format!("{:.3} (experiment {:.3})", f.plateau, e.plateau),
-                tolerance: "±10%".into(),
-                pass: Some((f.plateau - e.plateau).abs() <= 0.10 * e.plateau),
-            });
-            sec.checks.push(Check {
-                name: format!("Buchner P1 second peak, dx = {dx} m"),
-                reference: "Buchner 2002".into(),
-                metric: format!(
-                    "largest p* over t* ∈ [{}, {}] (at t*)",
-                    validation::SECOND_PEAK.0,
-                    validation::SECOND_PEAK.1
-                ),
-                value: format!(
-                    "{:.2} at {:.2} (experiment {:.2} at {:.2}); RMS of p* over the record {:.3}",
-                    f.second_peak.1, f.second_peak.0, e.second_peak.1, e.second_peak.0, w.rms
-                ),
-                tolerance: "—".into(),
-                pass: None,
-            });
-            sec.line_figure(
-                paths,
-                "dam_break_buchner_p1.png",
-                "Dam break: pressure at P1 (0.16 m) on the downstream wall",
-                ("t* = t √(g/H)", "p* = p / (ρ g H)"),
-                &[
-                    Series {
-                        label: "Buchner (2002)".into(),
-                        points: p1,
-                        colour: (0, 0, 0),
-                        style: SeriesStyle::Markers,
-                    },
-                    Series {
-                        label: format!("geosph, dx = {dx} m"),
-                        points: w.pressure,
-                        colour: (200, 30, 30),
-                        style: SeriesStyle::Line,
-                    },
-                ],
-                "Wall pressure at P1",
-            )?;
-        }
-        Err(b) => sec.checks.push(Check {
-            name: format!("Buchner P1 pressure, dx = {dx} m"),
-            reference: "Buchner 2002".into(),
-            metric: "run".into(),
-            value: format!("stopped: {b}"),
+    let w = wall_pressure(sim, 0.6, [3.22, 0.16], 0.002, &p1);
+    let (f, e) = (w.features, w.reference_features);
+    // a feature the record does not reach (the run stopped first) fails, and says so
+    let unreached = match &w.stopped {
+        Some((t, b)) => format!("not reached: the run stopped at t* = {t:.2} ({b})"),
+        None => "not reached".to_string(),
+    };
+    if let Some((t, b)) = &w.stopped {
+        sec.checks.push(Check {
+            name: format!("Buchner tank run, dx = {dx} m"),
+            reference: "—".into(),
+            metric: "reaches its end, t* = 6.9".into(),
+            value: format!("stopped at t* = {t:.2}: {b}"),
             tolerance: "—".into(),
             pass: Some(false),
-        }),
+        });
     }
+    sec.checks.push(Check {
+        name: format!("Buchner P1 rise time, dx = {dx} m"),
+        reference: "Buchner 2002".into(),
+        metric: format!("t* where p* first reaches {}", validation::RISE_LEVEL),
+        value: if f.rise_time.is_finite() {
+            format!("{:.2} (experiment {:.2})", f.rise_time, e.rise_time)
+        } else {
+            unreached.clone()
+        },
+        tolerance: "±0.10".into(),
+        pass: Some((f.rise_time - e.rise_time).abs() <= 0.10),
+    });
+    sec.checks.push(Check {
+        name: format!("Buchner P1 plateau, dx = {dx} m"),
+        reference: "Buchner 2002".into(),
+        metric: format!(
+            "mean p* over t* ∈ [{}, {}]",
+            validation::PLATEAU.0,
+            validation::PLATEAU.1
+        ),
+        value: if f.plateau.is_finite() {
+            format!("{:.3} (experiment {:.3})", f.plateau, e.plateau)
+        } else {
+            unreached.clone()
+        },
+        tolerance: "±10%".into(),
+        pass: Some((f.plateau - e.plateau).abs() <= 0.10 * e.plateau),
+    });
+    sec.checks.push(Check {
+        name: format!("Buchner P1 second peak, dx = {dx} m"),
+        reference: "Buchner 2002".into(),
+        metric: format!(
+            "largest p* over t* ∈ [{}, {}] (at t*)",
+            validation::SECOND_PEAK.0,
+            validation::SECOND_PEAK.1
+        ),
+        value: if f.second_peak.1.is_finite() {
+            format!(
+                "{:.2} at {:.2} (experiment {:.2} at {:.2}); RMS of p* over the record {:.3}",
+                f.second_peak.1, f.second_peak.0, e.second_peak.1, e.second_peak.0, w.rms
+            )
+        } else {
+            format!("{unreached}; RMS of p* over the record {:.3}", w.rms)
+        },
+        tolerance: "—".into(),
+        pass: None,
+    });
+    let label = match &w.stopped {
+        Some((t, _)) => format!("geosph, dx = {dx} m (stopped at t* = {t:.2})"),
+        None => format!("geosph, dx = {dx} m"),
+    };
+    sec.line_figure(
+        paths,
+        "dam_break_buchner_p1.png",
+        "Dam break: pressure at P1 (0.16 m) on the downstream wall",
+        ("t* = t √(g/H)", "p* = p / (ρ g H)"),
+        &[
+            Series {
+                label: "Buchner (2002)".into(),
+                points: p1,
+                colour: (0, 0, 0),
+                style: SeriesStyle::Markers,
+            },
+            Series {
+                label,
+                points: w.pressure,
+                colour: (200, 30, 30),
+                style: SeriesStyle::Line,
+            },
+        ],
+        "Wall pressure at P1",
+    )?;
     Ok(sec)
 }
