@@ -221,8 +221,9 @@ fn martin_moyce_front_at_coarse_spacing() {
         assert!(*e < 0.10, "front error {e} at T = {t}");
     }
     // the incompressibility check, max |ρ/ρ0 − 1| < 1% over interior particles, fails
-    // today (0.23 at a/20: particles pressed to within 0.1–0.2 dx of a wall face, which the
-    // Neumann wall does not push back, and pairs in the interior); reported, not asserted
+    // today: 0.050 at a/20 (0.23 before the density free-surface criterion, the tangential
+    // surface shifting and the wall contact), from the disordered particles of the surge one or
+    // two layers above the floor (ρ 0.96–1.04 ρ0; 40–60 of 800 above 1%); reported, not asserted
 }
 
 #[test]
