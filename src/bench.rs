@@ -1,6 +1,8 @@
 //! `geosph bench`: throughput of the soil stage on thesis slope 3 (particle-steps per second with
-//! 1 and 2 threads, the share of wall time per stage) and its cost against particle count.
-//! Writes `validation/BENCH.md`. Numbers come from the machine it runs on.
+//! 1 and 2 threads, the share of wall time per stage) and its cost against particle count; the
+//! water's error against wall time and the 1 m × 2 m dam break; the robustness of the water's
+//! wall impact; the factor-of-safety searches. Writes `validation/bench/NAME.md` and
+//! `validation/BENCH.md`. Numbers come from the machine it runs on.
 
 use crate::run::{run, RunOptions, Summary};
 use crate::scene::Scene;
@@ -385,14 +387,78 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
     Ok(md)
 }
 
+/// Impact robustness: the Buchner tank at 0.02 m run to its end (t* = 6.9) with its steps
+/// landing on multiples of different sampling intervals. The runs differ only in where their
+/// steps land, so the share that keeps every particle measures how robust the wall impact is,
+/// not how lucky one run was (a change at the level of rounding flips some outcomes).
+pub fn impact_bench(paths: &Paths) -> Result<String, String> {
+    use crate::fluid::validation::sample_until_breakdown;
+    use crate::integrate::Simulation;
+    let (dx, height) = (0.02, 0.6);
+    let mut md = format!(
+        "## Water: impact robustness (Buchner tank, dx = {dx} m, to t* = 6.9, 2 threads)\n\n\
+         Runs that differ only in where their steps land: each step that would pass a multiple \
+         of the interval is shortened to land on it (the first row lands only on the end).\n\n\
+         | landing interval (ms) | outcome | steps | backstop hits | wall (s) |\n|---|---|---|---|---|\n"
+    );
+    let intervals = [
+        None,
+        Some(1.0),
+        Some(1.3),
+        Some(1.5),
+        Some(1.7),
+        Some(1.9),
+        Some(2.0),
+        Some(2.1),
+        Some(2.3),
+        Some(2.7),
+        Some(3.0),
+        Some(4.0),
+    ];
+    let mut kept = 0;
+    for interval in intervals {
+        let scene = Scene::load(
+            &paths.case("dam_break_tank"),
+            &[format!("numerics.spacing={dx}")],
+        )
+        .map_err(|e| e.to_string())?;
+        let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
+        let end = sim.scene.case.time.end;
+        let started = std::time::Instant::now();
+        let (_, stopped) =
+            sample_until_breakdown(&mut sim, end, interval.map_or(end, |ms| 1e-3 * ms), |_| 0.0);
+        let t_star = sim.time * (sim.gravity.norm() / height).sqrt();
+        let outcome = match stopped {
+            Some(b) => format!("stopped at t* = {t_star:.2}: {b}"),
+            None => {
+                kept += 1;
+                "reached the end".to_string()
+            }
+        };
+        md.push_str(&format!(
+            "| {} | {outcome} | {} | {} | {:.1} |\n",
+            interval.map_or("—".to_string(), |ms| format!("{ms}")),
+            sim.steps,
+            sim.fluid_stage.as_ref().map_or(0, |f| f.wall_guard_hits),
+            started.elapsed().as_secs_f64()
+        ));
+    }
+    md.push_str(&format!(
+        "\n{kept} of {} runs kept every particle to the end.\n",
+        intervals.len()
+    ));
+    Ok(md)
+}
+
 /// Runs the named benchmarks, each into `validation/bench/NAME.md` (with the commit and the
 /// machine it ran on), and assembles `validation/BENCH.md` from every section there, so a
 /// benchmark run alone keeps the others' last results.
 pub fn run_benchmarks(names: &[String], paths: &Paths) -> Result<PathBuf, String> {
     type Bench = fn(&Paths) -> Result<String, String>;
-    let benches: [(&str, Bench); 3] = [
+    let benches: [(&str, Bench); 4] = [
         ("soil", soil_bench),
         ("water", water_bench),
+        ("impact", impact_bench),
         ("fos", fos_bench),
     ];
     let all = names.is_empty() || names.iter().any(|n| n == "all");

@@ -56,7 +56,7 @@ enum Command {
     },
     /// Run the benchmarks; write validation/BENCH.md.
     Bench {
-        /// Benchmark names (soil, water, fos) or `all`.
+        /// Benchmark names (soil, water, impact, fos) or `all`.
         names: Vec<String>,
     },
     /// Validate a case file and build its particles; print counts; no run.
