@@ -75,7 +75,7 @@
 //! differ only in where their steps land (frame times), to 1.7 s: with neither wall contact
 //! nor push-back 2 of 6 runs kept every particle; push-back alone 5 of 6 (3 of 6 with it for
 //! interior particles only, 3 of 6 for the band only); wall contact alone 2 of 6; both 6 of 6,
-//! and 5 of 6 on six other landings.
+//! and 5 of 6 on six other landings; `geosph bench impact` reruns such an ensemble (12 landings).
 //!
 //! Source term: the cases use the `blend` source, ∇·v*/Δt + 0.1 (ρ0 − ρ)/(ρ0 Δt Δt_s): with
 //! the velocity divergence alone the density drifts without restoring force (the hydrostatic
