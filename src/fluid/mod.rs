@@ -68,7 +68,13 @@
 //! (momentum-conserving) form Σ_j V_j (p_i + p_j) ∇_i W_ij, that is 2 p_i ∇C_i with
 //! ∇C_i = Σ_j V_j ∇_i W_ij over water and walls, as Adami et al.'s walls do in weakly
 //! compressible SPH. It vanishes on a lattice (∇C = 0) and pushes a particle that comes closer
-//! to a face than the lattice's dx/2 back out. In the free-surface band (on the surface or next
+//! to a face than the lattice's dx/2 back out. The PPE knows of it: the push-back changes
+//! particle i's own divergence by −(2Δt/ρ0)|∇C_i|² p_i (the wall neighbours do not move, so
+//! Σ_j V_j ∇W_ij over water and walls is ∇C_i), so a particle that took it in the last step
+//! (p_i > 0 then) gets m_i 2|∇C_i|²/ρ0 on its diagonal, which keeps the matrix symmetric and
+//! positive definite. Applied only after the solve, the next solve partly undid the push-back
+//! step after step: on `geosph bench impact` 5 of 12 landings kept every particle, and with the
+//! diagonal term 10 of 12. In the free-surface band (on the surface or next
 //! to it) ∇C comes from the missing air and the term lifts the top layers along a wall
 //! (hydrostatic tank: 1184 Pa error against 147 Pa allowed), so there it acts only within
 //! [`PUSH_BACK_LAYER`] dx of a face. Measured on the Buchner tank at 0.02 m over six runs that
@@ -435,6 +441,17 @@ impl FluidStage {
             .into_par_iter()
             .map(|i| water.free_surface[i] || row(i).any(|(j, _)| j < nw && water.free_surface[j]))
             .collect();
+        // who takes the walls' push-back (when its pressure is positive)
+        let pushed_back: Vec<bool> = (0..nw)
+            .into_par_iter()
+            .map(|i| {
+                let face = row(i)
+                    .filter(|(j, _)| *j >= nw)
+                    .map(|(j, _)| walls.distance_in_front(j - nw, &nodes_x[i]))
+                    .fold(f64::INFINITY, f64::min);
+                face.is_finite() && (!near_surface[i] || face < PUSH_BACK_LAYER * dx)
+            })
+            .collect();
         let density_error = (0..nw)
             .filter(|&i| !near_surface[i])
             .map(|i| (water.density[i] / rho0 - 1.0).abs())
@@ -516,7 +533,7 @@ impl FluidStage {
             .collect();
         let t2 = Instant::now();
 
-        let system = shao_lo2003_ppe::assemble_with(
+        let mut system = shao_lo2003_ppe::assemble_with(
             grid.points_in_cell_order(),
             &nl,
             &nodes,
@@ -524,6 +541,15 @@ impl FluidStage {
             |p, _, _| weight * pairs[p].f,
         )
         .map_err(FluidError::Solver)?;
+        // the walls' push-back acts on p_i itself: its share of particle i's own divergence,
+        // 2 |∇C_i|² p_i / ρ0, goes on the diagonal (see the module documentation)
+        for (k, &n) in system.node_of_unknown.iter().enumerate() {
+            let i = n as usize;
+            if pushed_back[i] && water.pressure[i] > 0.0 {
+                let diagonal = mass * 2.0 * geometry[i].grad_c_plain.norm_squared() / rho0;
+                system.matrix.add_to_diagonal(k, diagonal);
+            }
+        }
         let mut node_pressure: Vec<f64> = water
             .pressure
             .iter()
@@ -608,14 +634,8 @@ impl FluidStage {
                 }
                 let mut grad_p = geometry[i].correction * grad_p;
                 // the walls' push-back: the symmetric form's extra term 2 p_i ∇C_i
-                if p_i > 0.0 {
-                    let face = row(i)
-                        .filter(|(j, _)| *j >= nw)
-                        .map(|(j, _)| walls.distance_in_front(j - nw, &nodes_x[i]))
-                        .fold(f64::INFINITY, f64::min);
-                    if face.is_finite() && (!near_surface[i] || face < PUSH_BACK_LAYER * dx) {
-                        grad_p += geometry[i].grad_c_plain * (2.0 * p_i);
-                    }
+                if pushed_back[i] && p_i > 0.0 {
+                    grad_p += geometry[i].grad_c_plain * (2.0 * p_i);
                 }
                 let mut v = v_star[i] - grad_p * (dt / rho0);
                 // the explicit (body force and viscous) acceleration; the pressure is implicit

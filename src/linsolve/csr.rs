@@ -173,6 +173,13 @@ impl CsrMatrix {
             .collect()
     }
 
+    /// Adds `v` to the diagonal entry A_ii (keeps the matrix symmetric).
+    pub fn add_to_diagonal(&mut self, i: usize, v: f64) {
+        let (k, _) = self.diagonal_position(i);
+        let start = self.row_ptr[i];
+        self.val[start + k] += v;
+    }
+
     /// Position (inside row `i`) and value of the diagonal entry.
     #[inline]
     pub(super) fn diagonal_position(&self, i: usize) -> (usize, f64) {
@@ -235,6 +242,23 @@ fn check_row(
 mod tests {
     use super::super::test_matrices::laplacian_5pt;
     use super::*;
+
+    #[test]
+    fn add_to_diagonal_changes_only_that_entry() {
+        let mut a = laplacian_5pt(4);
+        let before = a.values().to_vec();
+        let d = a.diagonal()[5];
+        a.add_to_diagonal(5, 2.5);
+        assert_eq!(a.diagonal()[5], d + 2.5);
+        let changed = a
+            .values()
+            .iter()
+            .zip(&before)
+            .filter(|(x, y)| x != y)
+            .count();
+        assert_eq!(changed, 1);
+        assert!(a.is_symmetric(0.0));
+    }
 
     #[test]
     fn from_parts_matches_from_rows_and_rejects_unsorted_rows() {
