@@ -267,6 +267,8 @@ struct Geometry {
     /// Kernel-gradient correction L_i = (Σ_j V_j x_ji ⊗ ∇_i W_ij)⁻¹ (Bonet & Lok 1999), the
     /// identity where that matrix is near singular.
     correction: Matrix2<f64>,
+    /// Distance in front of the nearest wall face among the wall neighbours (∞ without any).
+    wall_face: f64,
 }
 
 impl FluidStage {
@@ -382,10 +384,15 @@ impl FluidStage {
             .map(|i| {
                 let mut geo = Geometry {
                     kernel_sum: kernel.w(0.0),
+                    wall_face: f64::INFINITY,
                     ..Geometry::default()
                 };
                 let mut m = Matrix2::zeros();
-                for (_, pk) in row(i) {
+                for (j, pk) in row(i) {
+                    if j >= nw {
+                        let face = walls.distance_in_front(j - nw, &nodes_x[i]);
+                        geo.wall_face = geo.wall_face.min(face);
+                    }
                     m -= pk.x_ij * pk.grad.transpose() * vol;
                     geo.kernel_sum += pk.w;
                     geo.div_r -= vol * pk.x_ij.dot(&pk.grad);
@@ -443,12 +450,8 @@ impl FluidStage {
             .collect();
         // who takes the walls' push-back (when its pressure is positive)
         let pushed_back: Vec<bool> = (0..nw)
-            .into_par_iter()
             .map(|i| {
-                let face = row(i)
-                    .filter(|(j, _)| *j >= nw)
-                    .map(|(j, _)| walls.distance_in_front(j - nw, &nodes_x[i]))
-                    .fold(f64::INFINITY, f64::min);
+                let face = geometry[i].wall_face;
                 face.is_finite() && (!near_surface[i] || face < PUSH_BACK_LAYER * dx)
             })
             .collect();
@@ -460,7 +463,6 @@ impl FluidStage {
 
         // predictor: gravity and Morris et al. (1997) laminar viscosity
         let nu = self.viscosity;
-
         let v_star: Vec<Vector2<f64>> = (0..nw)
             .into_par_iter()
             .map(|i| {

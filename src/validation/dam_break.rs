@@ -165,6 +165,13 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         Some((t, b)) => format!("not reached: the run stopped at t* = {t:.2} ({b})"),
         None => "not reached".to_string(),
     };
+    let reached = |feature: f64, value: String| {
+        if feature.is_finite() {
+            value
+        } else {
+            unreached.clone()
+        }
+    };
     if let Some((t, b)) = &w.stopped {
         sec.checks.push(Check {
             name: format!("Buchner tank run, dx = {dx} m"),
@@ -179,11 +186,10 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         name: format!("Buchner P1 rise time, dx = {dx} m"),
         reference: "Buchner 2002".into(),
         metric: format!("t* where p* first reaches {}", validation::RISE_LEVEL),
-        value: if f.rise_time.is_finite() {
-            format!("{:.2} (experiment {:.2})", f.rise_time, e.rise_time)
-        } else {
-            unreached.clone()
-        },
+        value: reached(
+            f.rise_time,
+            format!("{:.2} (experiment {:.2})", f.rise_time, e.rise_time),
+        ),
         tolerance: "±0.10".into(),
         pass: Some((f.rise_time - e.rise_time).abs() <= 0.10),
     });
@@ -195,11 +201,10 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
             validation::PLATEAU.0,
             validation::PLATEAU.1
         ),
-        value: if f.plateau.is_finite() {
-            format!("{:.3} (experiment {:.3})", f.plateau, e.plateau)
-        } else {
-            unreached.clone()
-        },
+        value: reached(
+            f.plateau,
+            format!("{:.3} (experiment {:.3})", f.plateau, e.plateau),
+        ),
         tolerance: "±10%".into(),
         pass: Some((f.plateau - e.plateau).abs() <= 0.10 * e.plateau),
     });
@@ -211,14 +216,17 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
             validation::SECOND_PEAK.0,
             validation::SECOND_PEAK.1
         ),
-        value: if f.second_peak.1.is_finite() {
-            format!(
-                "{:.2} at {:.2} (experiment {:.2} at {:.2}); RMS of p* over the record {:.3}",
-                f.second_peak.1, f.second_peak.0, e.second_peak.1, e.second_peak.0, w.rms
-            )
-        } else {
-            format!("{unreached}; RMS of p* over the record {:.3}", w.rms)
-        },
+        value: format!(
+            "{}; RMS of p* over the record {:.3}",
+            reached(
+                f.second_peak.1,
+                format!(
+                    "{:.2} at {:.2} (experiment {:.2} at {:.2})",
+                    f.second_peak.1, f.second_peak.0, e.second_peak.1, e.second_peak.0
+                )
+            ),
+            w.rms
+        ),
         tolerance: "—".into(),
         pass: None,
     });
