@@ -311,8 +311,9 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
     ));
     let breakdown = |t: &FluidTimers| {
         format!(
-            "neighbours {:.2}, predict {:.2}, assemble + factor {:.2}, solve {:.2}, correct {:.2}",
-            t.neighbours, t.predict, t.assemble, t.solve, t.correct
+            "neighbours {:.2}, predict {:.2}, density correction {:.2}, assemble + factor {:.2}, \
+             solve {:.2}, correct {:.2}",
+            t.neighbours, t.predict, t.density_correction, t.assemble, t.solve, t.correct
         )
     };
     md.push_str(
@@ -343,11 +344,16 @@ pub fn water_bench(paths: &Paths) -> Result<String, String> {
          code about 20 s (front 2.88 m), PySPH WCSPH about 19 s (2.89 m), a Rust IISPH library \
          1.6 s (2.49 m); converged front 2.93 m. Target: under 4 s within 2% of 2.93 m. The \
          case runs at CFL 0.3; the CFL 0.2 row is the same case at the default Courant number, \
-         and the preconditioner rows change only `numerics.fluid.preconditioner`.\n\n\
+         the preconditioner rows change only `numerics.fluid.preconditioner`, and the \
+         density-correction row turns the position correction off.\n\n\
          | run | steps | wall (s) | front at end (m) | front vs 2.93 m | CG mean / max | PPE share | stage times (s) |\n|---|---|---|---|---|---|---|---|\n",
     );
-    let variants: [(&str, Vec<String>); 4] = [
+    let variants: [(&str, Vec<String>); 5] = [
         ("case (MIC(0), CFL 0.3)", vec![]),
+        (
+            "no density correction",
+            vec!["numerics.fluid.density_correction_iterations=0".into()],
+        ),
         ("CFL 0.2", vec!["time.cfl=0.2".into()]),
         (
             "IC(0)",

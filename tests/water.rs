@@ -220,10 +220,14 @@ fn martin_moyce_front_at_coarse_spacing() {
     for (t, e) in &errors {
         assert!(*e < 0.10, "front error {e} at T = {t}");
     }
-    // the incompressibility check, max |ρ/ρ0 − 1| < 1% over interior particles, fails
-    // today: 0.050 at a/20 (0.23 before the density free-surface criterion, the tangential
-    // surface shifting and the wall contact), from the disordered particles of the surge one or
-    // two layers above the floor (ρ 0.96–1.04 ρ0; 40–60 of 800 above 1%); reported, not asserted
+    // incompressibility: max |ρ/ρ0 − 1| over interior particles (not on the free surface nor
+    // next to it) over the run, after the density-invariance position correction (0.004 at
+    // a/20; 0.050 without the correction)
+    assert!(
+        r.density_error_max < 0.01,
+        "density error {}",
+        r.density_error_max
+    );
 }
 
 #[test]

@@ -7,7 +7,11 @@
 //!    over both; walls ask for none), and each pair's kernel value, gradient and Laplacian
 //!    factor F_ij, computed once and read by every sweep below;
 //! 2. geometry: kernel-summed density, position divergence ∇·r (free surface, see
-//!    [`free_surface`]) and concentration gradient ∇C (shifting);
+//!    [`free_surface`]) and concentration gradient ∇C (shifting); then the density-invariance position correction ([`density_correction`]): the interior
+//!    particles (not on the free surface nor next to it) are moved, velocities unchanged, until
+//!    their kernel-summed density is within `density_correction_tolerance` of ρ0 (or after
+//!    `density_correction_iterations` Gauss–Newton steps), and the pairs and the geometry are
+//!    computed again at the moved positions, with the free surface kept as marked;
 //! 3. predictor v* = v^n + Δt (g + ν ∇²v^n), the laminar viscosity of Morris, Fox & Zhu (1997),
 //!    J. Comput. Phys. 136:214: ν ∇²v_i = Σ_j m_j 2ν/ρ0 F_ij v_ij with F_ij as in
 //!    [`shao_lo2003_ppe`]; at a no-slip wall v_ij is Morris's extrapolated relative velocity
@@ -111,6 +115,7 @@
 //! of the 1 m × 2 m dam break took the run from 452 to 525 steps and its front 2% further back).
 
 pub mod bench;
+pub mod density_correction;
 pub mod free_surface;
 pub mod lind2012_shifting;
 pub mod shao_lo2003_ppe;
@@ -192,6 +197,17 @@ impl SolveStats {
     }
 }
 
+/// Density-invariance position correction ([`density_correction`]) over a run.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CorrectionStats {
+    /// Gauss–Newton iterations, and CG iterations within them.
+    pub iterations: u64,
+    pub cg_iterations: u64,
+    /// Largest interior |ρ/ρ0 − 1| before the correction (what the last step's projection,
+    /// shifting and wall contact left), over all steps.
+    pub max_error_before: f64,
+}
+
 /// Wall-clock seconds in the parts of the fluid stage.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct FluidTimers {
@@ -204,11 +220,18 @@ pub struct FluidTimers {
     pub solve: f64,
     /// Corrector, positions, shifting, backstop.
     pub correct: f64,
+    /// Density-invariance position correction, with its pairs and geometry again.
+    pub density_correction: f64,
 }
 
 impl FluidTimers {
     pub fn total(&self) -> f64 {
-        self.neighbours + self.predict + self.assemble + self.solve + self.correct
+        self.neighbours
+            + self.predict
+            + self.assemble
+            + self.solve
+            + self.correct
+            + self.density_correction
     }
 
     /// The pressure Poisson equation's part (assembly and solve).
@@ -255,6 +278,8 @@ pub struct FluidStage {
     pub max_density_error: f64,
     /// Water particles the no-penetration backstop had to reflect (over the run).
     pub wall_guard_hits: u64,
+    /// What the density-invariance position correction did over the run.
+    pub correction: CorrectionStats,
 }
 
 /// Kernel quantities of one water–node neighbour pair (i, j), computed once per step and read
@@ -287,6 +312,91 @@ struct Geometry {
     wall_face: f64,
 }
 
+/// Every water–node pair's kernel quantities at the positions `nodes_x` (water, then walls).
+fn pair_kernels(
+    nl: &NeighbourList,
+    nodes_x: &[Vector2<f64>],
+    kernel: &Kernel<2>,
+    e2: f64,
+) -> Vec<PairKernel> {
+    let mut row_of_pair = Vec::with_capacity(nl.targets.len());
+    for i in 0..nl.start.len() - 1 {
+        row_of_pair.resize(nl.start[i + 1] as usize, i as u32);
+    }
+    row_of_pair
+        .par_iter()
+        .zip(&nl.targets)
+        .map(|(&i, &j)| {
+            let x_ij = nodes_x[i as usize] - nodes_x[j as usize];
+            let r = x_ij.norm();
+            PairKernel {
+                x_ij,
+                w: kernel.w(r),
+                grad: kernel.grad(&x_ij, r),
+                f: pair_factor(kernel, r, e2),
+            }
+        })
+        .collect()
+}
+
+/// The neighbours j of water particle i with their pair data.
+fn neighbours_of<'a>(
+    nl: &'a NeighbourList,
+    pairs: &'a [PairKernel],
+    i: usize,
+) -> impl Iterator<Item = (usize, &'a PairKernel)> {
+    let range = nl.start[i] as usize..nl.start[i + 1] as usize;
+    nl.targets[range.clone()]
+        .iter()
+        .map(|&j| j as usize)
+        .zip(&pairs[range])
+}
+
+/// Per-particle geometry of the water (the rows of `nl`) from its pairs.
+fn geometry_of(
+    nl: &NeighbourList,
+    pairs: &[PairKernel],
+    walls: &WallSet<2>,
+    nodes_x: &[Vector2<f64>],
+    kernel: &Kernel<2>,
+    dx: f64,
+) -> Vec<Geometry> {
+    let nw = nl.start.len() - 1;
+    let vol = dx * dx;
+    let w_dx = kernel.w(dx);
+    (0..nw)
+        .into_par_iter()
+        .map(|i| {
+            let mut geo = Geometry {
+                kernel_sum: kernel.w(0.0),
+                wall_face: f64::INFINITY,
+                ..Geometry::default()
+            };
+            let mut m = Matrix2::zeros();
+            for (j, pk) in neighbours_of(nl, pairs, i) {
+                if j >= nw {
+                    let face = walls.distance_in_front(j - nw, &nodes_x[i]);
+                    geo.wall_face = geo.wall_face.min(face);
+                }
+                m -= pk.x_ij * pk.grad.transpose() * vol;
+                geo.kernel_sum += pk.w;
+                geo.div_r -= vol * pk.x_ij.dot(&pk.grad);
+                let pairing = 1.0
+                    + lind2012_shifting::PAIRING_R
+                        * (pk.w / w_dx).powi(lind2012_shifting::PAIRING_N);
+                geo.grad_c += pk.grad * (vol * pairing);
+                geo.grad_c_plain += pk.grad * vol;
+            }
+            // a near-singular matrix (a lone particle or a thin jet): no correction
+            geo.correction = match m.try_inverse() {
+                Some(inv) if m.determinant() > 0.1 => inv,
+                _ => Matrix2::identity(),
+            };
+            geo
+        })
+        .collect()
+}
+
 impl FluidStage {
     pub fn new(
         material: &WaterMaterial,
@@ -317,6 +427,14 @@ impl FluidStage {
             max_acceleration: 0.0,
             max_density_error: 0.0,
             wall_guard_hits: 0,
+            correction: CorrectionStats::default(),
+        }
+    }
+
+    /// ρ_i = ρ0 Σ_j W_ij / S from the kernel sums of `geometry`.
+    fn set_density(&self, density: &mut [f64], geometry: &[Geometry]) {
+        for (rho, geo) in density.iter_mut().zip(geometry) {
+            *rho = self.rest_density * geo.kernel_sum / self.lattice_sum;
         }
     }
 
@@ -351,7 +469,7 @@ impl FluidStage {
     ) -> Result<(), FluidError> {
         let t0 = Instant::now();
         let nw = water.len();
-        let nodes_x: Vec<Vector2<f64>> = water
+        let mut nodes_x: Vec<Vector2<f64>> = water
             .position
             .iter()
             .chain(&walls.position)
@@ -363,72 +481,14 @@ impl FluidStage {
         // only the water asks for neighbours (water and walls): wall–wall pairs are never used
         let grid = CellGrid::new(&nodes_x, kernel.support());
         let nl = NeighbourList::build(&water.position, &grid, &nodes_x, kernel.support(), true);
-        let mut row_of_pair = Vec::with_capacity(nl.targets.len());
-        for i in 0..nw {
-            row_of_pair.resize(nl.start[i + 1] as usize, i as u32);
-        }
-        let pairs: Vec<PairKernel> = row_of_pair
-            .par_iter()
-            .zip(&nl.targets)
-            .map(|(&i, &j)| {
-                let x_ij = nodes_x[i as usize] - nodes_x[j as usize];
-                let r = x_ij.norm();
-                PairKernel {
-                    x_ij,
-                    w: kernel.w(r),
-                    grad: kernel.grad(&x_ij, r),
-                    f: pair_factor(&kernel, r, e2),
-                }
-            })
-            .collect();
-        // the neighbours j of water particle i with their pair data
-        let row = |i: usize| {
-            let range = nl.start[i] as usize..nl.start[i + 1] as usize;
-            nl.targets[range.clone()]
-                .iter()
-                .map(|&j| j as usize)
-                .zip(&pairs[range])
-        };
-        let t1 = Instant::now();
-
         let dx = self.spacing;
         let vol = dx * dx;
         let rho0 = self.rest_density;
-        let w_dx = kernel.w(dx);
-        let geometry: Vec<Geometry> = (0..nw)
-            .into_par_iter()
-            .map(|i| {
-                let mut geo = Geometry {
-                    kernel_sum: kernel.w(0.0),
-                    wall_face: f64::INFINITY,
-                    ..Geometry::default()
-                };
-                let mut m = Matrix2::zeros();
-                for (j, pk) in row(i) {
-                    if j >= nw {
-                        let face = walls.distance_in_front(j - nw, &nodes_x[i]);
-                        geo.wall_face = geo.wall_face.min(face);
-                    }
-                    m -= pk.x_ij * pk.grad.transpose() * vol;
-                    geo.kernel_sum += pk.w;
-                    geo.div_r -= vol * pk.x_ij.dot(&pk.grad);
-                    let pairing = 1.0
-                        + lind2012_shifting::PAIRING_R
-                            * (pk.w / w_dx).powi(lind2012_shifting::PAIRING_N);
-                    geo.grad_c += pk.grad * (vol * pairing);
-                    geo.grad_c_plain += pk.grad * vol;
-                }
-                // a near-singular matrix (a lone particle or a thin jet): no correction
-                geo.correction = match m.try_inverse() {
-                    Some(inv) if m.determinant() > 0.1 => inv,
-                    _ => Matrix2::identity(),
-                };
-                geo
-            })
-            .collect();
-        for (rho, geo) in water.density.iter_mut().zip(&geometry) {
-            *rho = rho0 * geo.kernel_sum / self.lattice_sum;
-        }
+        let mut pairs = pair_kernels(&nl, &nodes_x, &kernel, e2);
+        let mut geometry = geometry_of(&nl, &pairs, walls, &nodes_x, &kernel, dx);
+        let row = |i: usize| neighbours_of(&nl, &pairs, i);
+        let t1 = Instant::now();
+        self.set_density(&mut water.density, &geometry);
 
         // free surface and the roles of the nodes
         let threshold = self.options.free_surface_threshold;
@@ -465,6 +525,35 @@ impl FluidStage {
             .into_par_iter()
             .map(|i| water.free_surface[i] || row(i).any(|(j, _)| j < nw && water.free_surface[j]))
             .collect();
+        // density-invariance position correction of the interior, then the pairs and
+        // geometry again at the corrected positions (the free surface stays as marked)
+        let correction_started = Instant::now();
+        if self.options.density_correction_iterations > 0 {
+            let constrained: Vec<bool> = near_surface.iter().map(|&s| !s).collect();
+            let report = density_correction::correct(
+                &mut water.position,
+                walls,
+                &nl,
+                &constrained,
+                &kernel,
+                self.lattice_sum,
+                dx,
+                self.options.density_correction_iterations,
+                self.options.density_correction_tolerance,
+            );
+            self.correction.iterations += u64::from(report.steps);
+            self.correction.cg_iterations += report.cg_iterations;
+            self.correction.max_error_before =
+                self.correction.max_error_before.max(report.error_before);
+            if report.steps > 0 {
+                nodes_x[..nw].copy_from_slice(&water.position);
+                pairs = pair_kernels(&nl, &nodes_x, &kernel, e2);
+                geometry = geometry_of(&nl, &pairs, walls, &nodes_x, &kernel, dx);
+                self.set_density(&mut water.density, &geometry);
+            }
+        }
+        let correction_time = correction_started.elapsed().as_secs_f64();
+        let row = |i: usize| neighbours_of(&nl, &pairs, i);
         // who takes the walls' push-back (when its pressure is positive)
         let pushed_back: Vec<bool> = (0..nw)
             .map(|i| {
@@ -733,7 +822,8 @@ impl FluidStage {
         let t5 = Instant::now();
         let tm = &mut self.timers;
         tm.neighbours += (t1 - t0).as_secs_f64();
-        tm.predict += (t2 - t1).as_secs_f64();
+        tm.predict += (t2 - t1).as_secs_f64() - correction_time;
+        tm.density_correction += correction_time;
         tm.assemble += (t3 - t2).as_secs_f64();
         tm.solve += (t4 - t3).as_secs_f64();
         tm.correct += (t5 - t4).as_secs_f64();

@@ -24,6 +24,33 @@ use rayon::prelude::*;
 
 use super::{CsrMatrix, Preconditioner};
 
+/// A symmetric positive-definite operator `y = A x` that CG can solve with: an assembled
+/// [`CsrMatrix`] (the PPE), or a matrix-free product such as the density correction's J Jᵀ
+/// ([`crate::fluid::density_correction`]). `apply` must not depend on the thread count.
+pub trait LinearOperator: Sync {
+    /// Number of unknowns.
+    fn n(&self) -> usize;
+    /// `y = A x`.
+    fn apply(&self, x: &[f64], y: &mut [f64]);
+    /// The operator as an assembled matrix, whose rows CG evaluates one by one to fuse the
+    /// product with its dot products; `None` for a matrix-free operator.
+    fn as_csr(&self) -> Option<&CsrMatrix> {
+        None
+    }
+}
+
+impl LinearOperator for CsrMatrix {
+    fn n(&self) -> usize {
+        CsrMatrix::n(self)
+    }
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        self.matvec(x, y);
+    }
+    fn as_csr(&self) -> Option<&CsrMatrix> {
+        Some(self)
+    }
+}
+
 /// Entries per partial sum in the deterministic reductions.
 const CHUNK: usize = 1024;
 
@@ -76,7 +103,7 @@ pub struct CgWorkspace {
 /// Solves `A x = b` with a fresh workspace; `x` holds the initial guess on
 /// entry and the solution on exit. See [`CgWorkspace::solve`].
 pub fn conjugate_gradient(
-    a: &CsrMatrix,
+    a: &impl LinearOperator,
     b: &[f64],
     x: &mut [f64],
     precond: &Preconditioner,
@@ -95,7 +122,7 @@ impl CgWorkspace {
     /// warm-started from `x`. If `b = 0`, returns `x = 0` after 0 iterations.
     pub fn solve(
         &mut self,
-        a: &CsrMatrix,
+        a: &impl LinearOperator,
         b: &[f64],
         x: &mut [f64],
         precond: &Preconditioner,
@@ -218,7 +245,11 @@ fn dot(x: &[f64], y: &[f64], partials: &mut [f64]) -> f64 {
 }
 
 /// `q = A p`; returns `p·q` (deterministic).
-fn matvec_dot(a: &CsrMatrix, p: &[f64], q: &mut [f64], partials: &mut [f64]) -> f64 {
+fn matvec_dot(a: &impl LinearOperator, p: &[f64], q: &mut [f64], partials: &mut [f64]) -> f64 {
+    let Some(a) = a.as_csr() else {
+        a.apply(p, q);
+        return dot(p, q, partials);
+    };
     partials
         .par_iter_mut()
         .zip(q.par_chunks_mut(CHUNK))
@@ -234,7 +265,20 @@ fn matvec_dot(a: &CsrMatrix, p: &[f64], q: &mut [f64], partials: &mut [f64]) -> 
 }
 
 /// `r = b − A x`; returns `r·r` (deterministic).
-fn residual(a: &CsrMatrix, b: &[f64], x: &[f64], r: &mut [f64], partials: &mut [f64]) -> f64 {
+fn residual(
+    a: &impl LinearOperator,
+    b: &[f64],
+    x: &[f64],
+    r: &mut [f64],
+    partials: &mut [f64],
+) -> f64 {
+    let Some(a) = a.as_csr() else {
+        a.apply(x, r);
+        for (ri, bi) in r.iter_mut().zip(b) {
+            *ri = bi - *ri;
+        }
+        return dot(r, r, partials);
+    };
     partials
         .par_iter_mut()
         .zip(r.par_chunks_mut(CHUNK))

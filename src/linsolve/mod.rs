@@ -25,7 +25,7 @@ mod precond;
 #[cfg(test)]
 mod test_matrices;
 
-pub use cg::{conjugate_gradient, CgOptions, CgReport, CgWorkspace};
+pub use cg::{conjugate_gradient, CgOptions, CgReport, CgWorkspace, LinearOperator};
 pub use csr::CsrMatrix;
 pub use direct::cholesky_solve;
 pub use error::LinsolveError;

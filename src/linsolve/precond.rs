@@ -51,7 +51,12 @@ pub struct Jacobi {
 impl Jacobi {
     /// Inverts the diagonal of `a`; fails if an entry is not positive.
     pub fn new(a: &CsrMatrix) -> Result<Self, LinsolveError> {
-        let diag = a.diagonal();
+        Self::from_diagonal(a.diagonal())
+    }
+
+    /// From the diagonal of an operator (a matrix-free one computes it itself); fails if an
+    /// entry is not positive.
+    pub fn from_diagonal(diag: Vec<f64>) -> Result<Self, LinsolveError> {
         if let Some(row) = diag.iter().position(|&d| d <= 0.0) {
             return Err(LinsolveError::NonPositiveDiagonal { row });
         }

@@ -187,6 +187,13 @@ pub struct FluidNumerics {
     /// A of the shifting coefficient D = A h |v| Δt (Skillen et al. 2013).
     #[serde(default = "default_shifting_coefficient")]
     pub shifting_coefficient: f64,
+    /// Most Gauss–Newton iterations of the density-invariance position correction per step
+    /// (0 turns it off).
+    #[serde(default = "default_density_correction_iterations")]
+    pub density_correction_iterations: u32,
+    /// The correction stops when every interior |ρ/ρ0 − 1| is below this.
+    #[serde(default = "default_density_correction_tolerance")]
+    pub density_correction_tolerance: f64,
 }
 
 impl Default for FluidNumerics {
@@ -202,10 +209,18 @@ impl Default for FluidNumerics {
             warm_start: true,
             shifting: true,
             shifting_coefficient: default_shifting_coefficient(),
+            density_correction_iterations: default_density_correction_iterations(),
+            density_correction_tolerance: default_density_correction_tolerance(),
         }
     }
 }
 
+fn default_density_correction_iterations() -> u32 {
+    1
+}
+fn default_density_correction_tolerance() -> f64 {
+    0.005
+}
 fn default_blend_weight() -> f64 {
     0.1
 }

@@ -1,0 +1,354 @@
+//! Density-invariance position correction: the interior water is moved, without changing its
+//! velocity, until its kernel-summed density is back at ρ0.
+//!
+//! The projection makes the velocity divergence-free, but the positions it advects drift off
+//! the rest density (truncation of the divergence, shifting, the wall contact): on Martin &
+//! Moyce at a/20 the worst interior particle read |ρ/ρ0 − 1| = 0.05, and 120 of them read more
+//! than 1%, with the PPE's density term as the only restoring force (measured). That term
+//! corrects through the Shao–Lo Laplacian, whose response is not the kernel sum's. Hu & Adams
+//! (2007), J. Comput. Phys. 227:264, enforce the density invariance in a second, position-only
+//! half step; we enforce it on the kernel sum itself, as one constraint per interior particle,
+//!
+//! ```text
+//! C_i(x) = Σ_j W_ij / S − 1 = 0     (over water and walls, with the self term; S = the full
+//!                                    lattice's Σ W, so C = ρ_i/ρ0 − 1)
+//! ```
+//!
+//! by Gauss–Newton steps (the constraint projection of position-based fluids, Macklin & Müller
+//! 2013, ACM Trans. Graph. 32:104, solved here by CG instead of Jacobi sweeps):
+//!
+//! ```text
+//! (J Jᵀ) λ = −C,   δx = Jᵀ λ,   (Jᵀλ)_k = Σ_j g_kj (λ_k + λ_j),   (J δx)_i = Σ_j g_ij·(δx_i − δx_j)
+//! ```
+//!
+//! with g_ij = ∇_i W_ij / S, λ = 0 off the constrained set and δx = 0 on the walls (they do not
+//! move). J Jᵀ is applied matrix-free, and CG with its diagonal as preconditioner stops at a
+//! relative residual of [`CG_TOLERANCE`] or after [`CG_ITERATIONS`]: a loose solve, because the
+//! next step corrects what is left. Damped Jacobi sweeps instead (position-based fluids' own
+//! solver) converge slowly: on Martin & Moyce eight sweeps with ω = 0.5 left 0.016, and
+//! ω ≥ 0.8 oscillated (measured).
+//!
+//! Only interior particles — not on the free surface nor next to it — carry a constraint,
+//! because a truncated kernel under-reads the density there; their neighbours near the surface
+//! still move. A step ends when the worst constrained |C_i| is below the tolerance or after the
+//! given number of Gauss–Newton steps. Each particle's move is capped at [`MAX_MOVE`] dx, and
+//! never takes it behind a wall face; the walls are in the kernel sum, so a particle pressed
+//! onto a wall reads over-dense and is moved off it. Keeping moves out of a layer in front of
+//! the face (as shifting does within 0.5 dx) left the second row above the floor 2% over-dense:
+//! the worst error was 0.022 with the layer at the wall contact's 0.4 dx, 0.006 at 0.3 dx and
+//! 0.005 without it, and no particle came closer than 0.27 dx to the floor (measured).
+
+use crate::kernel::Kernel;
+use crate::linsolve::{CgOptions, CgWorkspace, Jacobi, LinearOperator, Preconditioner};
+use crate::neighbours::NeighbourList;
+use crate::particles::WallSet;
+use nalgebra::Vector2;
+use rayon::prelude::*;
+
+/// Largest move of one Gauss–Newton step, in spacings.
+pub const MAX_MOVE: f64 = 0.05;
+/// CG's relative residual and iteration limit for one Gauss–Newton step. Martin & Moyce at a/20
+/// with one step each time step: 5, 10, 15 and 20 iterations left 0.021, 0.011, 0.005 and 0.006
+/// (measured).
+pub const CG_TOLERANCE: f64 = 1e-2;
+pub const CG_ITERATIONS: usize = 15;
+
+/// What one correction did.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CorrectionReport {
+    /// Gauss–Newton steps taken.
+    pub steps: u32,
+    /// CG iterations over those steps.
+    pub cg_iterations: u64,
+    /// Worst constrained |ρ/ρ0 − 1| before the first step and after the last.
+    pub error_before: f64,
+    pub error_after: f64,
+}
+
+/// J Jᵀ of the constraints at fixed pair gradients, on the constrained particles' λ.
+struct ConstraintOperator<'a> {
+    /// G_k = Σ_j g_kj over water and walls, per water particle.
+    g_sum: Vec<Vector2<f64>>,
+    /// The water–water pairs of each water particle (CSR: `start`, `target`, `g`).
+    start: Vec<usize>,
+    target: Vec<u32>,
+    g: Vec<Vector2<f64>>,
+    /// Water particle of each unknown.
+    particle_of: &'a [usize],
+}
+
+impl<'a> ConstraintOperator<'a> {
+    /// From the pair gradients `g` of `nl` (water then walls as targets).
+    fn new(nl: &NeighbourList, g: &[Vector2<f64>], nw: usize, particle_of: &'a [usize]) -> Self {
+        let mut op = ConstraintOperator {
+            g_sum: Vec::with_capacity(nw),
+            start: Vec::with_capacity(nw + 1),
+            target: Vec::with_capacity(nl.targets.len()),
+            g: Vec::with_capacity(nl.targets.len()),
+            particle_of,
+        };
+        op.start.push(0);
+        for i in 0..nw {
+            let mut sum = Vector2::zeros();
+            let range = nl.start[i] as usize..nl.start[i + 1] as usize;
+            for (&j, g) in nl.targets[range.clone()].iter().zip(&g[range]) {
+                sum += g;
+                if (j as usize) < nw {
+                    op.target.push(j);
+                    op.g.push(*g);
+                }
+            }
+            op.g_sum.push(sum);
+            op.start.push(op.target.len());
+        }
+        op
+    }
+
+    fn water_pairs(&self, i: usize) -> impl Iterator<Item = (usize, &Vector2<f64>)> {
+        let range = self.start[i]..self.start[i + 1];
+        self.target[range.clone()]
+            .iter()
+            .map(|&j| j as usize)
+            .zip(&self.g[range])
+    }
+
+    /// δx = Jᵀ λ for every water particle: δx_k = G_k λ_k + Σ_{j water} g_kj λ_j.
+    fn moves(&self, lambda: &[f64]) -> Vec<Vector2<f64>> {
+        let mut full = vec![0.0; self.g_sum.len()];
+        for (&i, &l) in self.particle_of.iter().zip(lambda) {
+            full[i] = l;
+        }
+        (0..full.len())
+            .into_par_iter()
+            .map(|k| {
+                self.water_pairs(k)
+                    .fold(self.g_sum[k] * full[k], |dr, (j, g)| dr + g * full[j])
+            })
+            .collect()
+    }
+
+    /// The diagonal of J Jᵀ: |G_i|² + Σ_{j water} |g_ij|².
+    fn diagonal(&self) -> Vec<f64> {
+        self.particle_of
+            .par_iter()
+            .map(|&i| {
+                self.water_pairs(i)
+                    .fold(self.g_sum[i].norm_squared(), |d, (_, g)| {
+                        d + g.norm_squared()
+                    })
+            })
+            .collect()
+    }
+}
+
+impl LinearOperator for ConstraintOperator<'_> {
+    fn n(&self) -> usize {
+        self.particle_of.len()
+    }
+
+    /// (J δx)_i = G_i·δx_i − Σ_{j water} g_ij·δx_j with δx = Jᵀ x.
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let dr = self.moves(x);
+        y.par_iter_mut().zip(self.particle_of).for_each(|(yi, &i)| {
+            *yi = self
+                .water_pairs(i)
+                .fold(self.g_sum[i].dot(&dr[i]), |s, (j, g)| s - g.dot(&dr[j]));
+        });
+    }
+}
+
+/// Moves the water `positions` (the rows of `nl`, whose targets index water then walls) so that
+/// every `constrained` particle's kernel-summed density approaches ρ0, in at most `max_steps`
+/// Gauss–Newton steps or until every constrained |ρ/ρ0 − 1| is below `tolerance`; `lattice_sum`
+/// is S.
+#[allow(clippy::too_many_arguments)]
+pub fn correct(
+    positions: &mut [Vector2<f64>],
+    walls: &WallSet<2>,
+    nl: &NeighbourList,
+    constrained: &[bool],
+    kernel: &Kernel<2>,
+    lattice_sum: f64,
+    dx: f64,
+    max_steps: u32,
+    tolerance: f64,
+) -> CorrectionReport {
+    let nw = positions.len();
+    let particle_of: Vec<usize> = (0..nw).filter(|&i| constrained[i]).collect();
+    let mut row_of_pair = Vec::with_capacity(nl.targets.len());
+    for i in 0..nw {
+        row_of_pair.resize(nl.start[i + 1] as usize, i);
+    }
+    let inv_s = 1.0 / lattice_sum;
+    let mut workspace = CgWorkspace::new();
+    let mut report = CorrectionReport::default();
+    loop {
+        let x_ij = |p: usize| {
+            let (i, j) = (row_of_pair[p], nl.targets[p] as usize);
+            positions[i]
+                - if j < nw {
+                    positions[j]
+                } else {
+                    walls.position[j - nw]
+                }
+        };
+        let residual: Vec<f64> = particle_of
+            .par_iter()
+            .map(|&i| {
+                let range = nl.start[i] as usize..nl.start[i + 1] as usize;
+                let sum: f64 = range.map(|p| kernel.w(x_ij(p).norm())).sum();
+                (kernel.w(0.0) + sum) * inv_s - 1.0
+            })
+            .collect();
+        let error = residual.iter().map(|c| c.abs()).fold(0.0, f64::max);
+        if report.steps == 0 {
+            report.error_before = error;
+        }
+        report.error_after = error;
+        if error < tolerance || report.steps >= max_steps {
+            return report;
+        }
+        let g: Vec<Vector2<f64>> = (0..nl.targets.len())
+            .into_par_iter()
+            .map(|p| {
+                let x = x_ij(p);
+                kernel.grad(&x, x.norm()) * inv_s
+            })
+            .collect();
+        let operator = ConstraintOperator::new(nl, &g, nw, &particle_of);
+        let Ok(jacobi) = Jacobi::from_diagonal(operator.diagonal()) else {
+            // a constrained particle without neighbours: nothing to move
+            return report;
+        };
+        let rhs: Vec<f64> = residual.iter().map(|c| -c).collect();
+        let mut lambda = vec![0.0; rhs.len()];
+        let cg = CgOptions {
+            rel_tol: CG_TOLERANCE,
+            max_iter: CG_ITERATIONS,
+        };
+        let solve = workspace.solve(
+            &operator,
+            &rhs,
+            &mut lambda,
+            &Preconditioner::Jacobi(jacobi),
+            &cg,
+        );
+        report.cg_iterations += solve.iterations as u64;
+        let moves = operator.moves(&lambda);
+        positions
+            .par_iter_mut()
+            .zip(moves)
+            .enumerate()
+            .for_each(|(i, (x, mut dr))| {
+                let len = dr.norm();
+                if len > MAX_MOVE * dx {
+                    dr *= MAX_MOVE * dx / len;
+                }
+                // never behind a wall face
+                for j in nl.targets[nl.start[i] as usize..nl.start[i + 1] as usize].iter() {
+                    let b = *j as usize;
+                    if b >= nw {
+                        let b = b - nw;
+                        let n = walls.normal[b];
+                        let room = walls.distance_in_front(b, x).max(0.0);
+                        let inward = -dr.dot(&n);
+                        if inward > room {
+                            dr += n * (inward - room);
+                        }
+                    }
+                }
+                *x += dr;
+            });
+        report.steps += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::KernelKind;
+    use crate::neighbours::CellGrid;
+
+    /// A 16 × 16 block of water on a floor of 3 wall rows (face at y = 0), its particles moved
+    /// off the lattice by up to `jitter` dx (a fixed pseudo-random pattern); returns the water,
+    /// the walls, the constrained set (3 spacings in from the sides and top) and S.
+    fn jittered_block(jitter: f64) -> (Vec<Vector2<f64>>, WallSet<2>, Vec<bool>, Kernel<2>, f64) {
+        let dx = 0.01;
+        let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);
+        let mut state = 12345u64;
+        let mut unit = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut water, mut constrained) = (Vec::new(), Vec::new());
+        for j in 0..16 {
+            for i in 0..16 {
+                let lattice = Vector2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+                water.push(lattice + Vector2::new(unit(), unit()) * (2.0 * jitter * dx));
+                constrained.push((3..13).contains(&i) && j < 13);
+            }
+        }
+        let mut walls = WallSet::default();
+        for j in 1..=3 {
+            for i in -3..19 {
+                walls
+                    .position
+                    .push(Vector2::new((i as f64 + 0.5) * dx, (0.5 - j as f64) * dx));
+                walls.normal.push(Vector2::new(0.0, 1.0));
+                walls.face_distance.push((j as f64 - 0.5) * dx);
+            }
+        }
+        let reach = (kernel.support() / dx).ceil() as i64;
+        let mut lattice_sum = 0.0;
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                lattice_sum += kernel.w(((i * i + j * j) as f64).sqrt() * dx);
+            }
+        }
+        (water, walls, constrained, kernel, lattice_sum)
+    }
+
+    fn run(jitter: f64, steps: u32) -> (CorrectionReport, Vec<Vector2<f64>>, Vec<Vector2<f64>>) {
+        let (mut water, walls, constrained, kernel, s) = jittered_block(jitter);
+        let start = water.clone();
+        let nodes: Vec<Vector2<f64>> = water.iter().chain(&walls.position).copied().collect();
+        let grid = CellGrid::new(&nodes, kernel.support());
+        let nl = NeighbourList::build(&water, &grid, &nodes, kernel.support(), true);
+        let report = correct(
+            &mut water,
+            &walls,
+            &nl,
+            &constrained,
+            &kernel,
+            s,
+            0.01,
+            steps,
+            1e-4,
+        );
+        (report, start, water)
+    }
+
+    #[test]
+    fn a_jittered_block_on_a_floor_is_brought_back_to_the_rest_density() {
+        let (report, start, end) = run(0.1, 4);
+        println!("{report:?}");
+        // a jitter of ±0.1 dx leaves the worst interior particle 10% off ρ0; four Gauss–Newton
+        // steps bring it below 0.2% (measured: 0.099 before, 0.0002 after)
+        assert!(report.error_before > 0.02, "{report:?}");
+        assert!(report.error_after < 0.002, "{report:?}");
+        for (a, b) in start.iter().zip(&end) {
+            assert!((a - b).norm() <= 4.0 * MAX_MOVE * 0.01 * (1.0 + 1e-12));
+            assert!(b.y > 0.0, "a particle behind the floor's face");
+        }
+    }
+
+    #[test]
+    fn the_lattice_itself_needs_no_correction() {
+        let (report, start, end) = run(0.0, 4);
+        assert!(report.error_before < 1e-4, "{report:?}");
+        assert_eq!(report.steps, 0);
+        assert_eq!(start, end);
+    }
+}
