@@ -48,10 +48,15 @@ use rayon::prelude::*;
 /// Largest move of one Gauss–Newton step, in spacings.
 pub const MAX_MOVE: f64 = 0.05;
 /// CG's relative residual and iteration limit for one Gauss–Newton step. Martin & Moyce at a/20
-/// with one step each time step: 5, 10, 15 and 20 iterations left 0.021, 0.011, 0.005 and 0.006
-/// (measured).
+/// with one Gauss–Newton step each time step: 5, 10, 15 and 20 iterations left 0.021, 0.011,
+/// 0.005 and 0.006; with up to two, 8 and 10 iterations 0.005 (measured). At a/40 one step of 15
+/// iterations left 0.020 and two 0.005, hence the default of two.
 pub const CG_TOLERANCE: f64 = 1e-2;
 pub const CG_ITERATIONS: usize = 15;
+
+/// Fewest particles a rayon task takes in the operator's sweeps (each is a few hundred
+/// nanoseconds; finer splitting spent its time waking threads).
+const ROWS_PER_TASK: usize = 1024;
 
 /// What one correction did.
 #[derive(Clone, Copy, Debug, Default)]
@@ -120,6 +125,7 @@ impl<'a> ConstraintOperator<'a> {
         }
         (0..full.len())
             .into_par_iter()
+            .with_min_len(ROWS_PER_TASK)
             .map(|k| {
                 self.water_pairs(k)
                     .fold(self.g_sum[k] * full[k], |dr, (j, g)| dr + g * full[j])
@@ -149,11 +155,14 @@ impl LinearOperator for ConstraintOperator<'_> {
     /// (J δx)_i = G_i·δx_i − Σ_{j water} g_ij·δx_j with δx = Jᵀ x.
     fn apply(&self, x: &[f64], y: &mut [f64]) {
         let dr = self.moves(x);
-        y.par_iter_mut().zip(self.particle_of).for_each(|(yi, &i)| {
-            *yi = self
-                .water_pairs(i)
-                .fold(self.g_sum[i].dot(&dr[i]), |s, (j, g)| s - g.dot(&dr[j]));
-        });
+        y.par_iter_mut()
+            .zip(self.particle_of)
+            .with_min_len(ROWS_PER_TASK)
+            .for_each(|(yi, &i)| {
+                *yi = self
+                    .water_pairs(i)
+                    .fold(self.g_sum[i].dot(&dr[i]), |s, (j, g)| s - g.dot(&dr[j]));
+            });
     }
 }
 

@@ -216,7 +216,7 @@ impl Default for FluidNumerics {
 }
 
 fn default_density_correction_iterations() -> u32 {
-    1
+    2
 }
 fn default_density_correction_tolerance() -> f64 {
     0.005
