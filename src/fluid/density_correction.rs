@@ -1,5 +1,5 @@
-//! Density-invariance position correction: the interior water is moved, without changing its
-//! velocity, until its kernel-summed density is back at ρ0.
+//! Density-invariance position correction: the water is moved, without changing its velocity,
+//! until the kernel-summed density of its interior is back at ρ0.
 //!
 //! The projection makes the velocity divergence-free, but the positions it advects drift off
 //! the rest density (truncation of the divergence, shifting, the wall contact): on Martin &
@@ -28,9 +28,15 @@
 //! solver) converge slowly: on Martin & Moyce eight sweeps with ω = 0.5 left 0.016, and
 //! ω ≥ 0.8 oscillated (measured).
 //!
-//! Only interior particles — not on the free surface nor next to it — carry a constraint,
-//! because a truncated kernel under-reads the density there; their neighbours near the surface
-//! still move. A step ends when the worst constrained |C_i| is below the tolerance or after the
+//! Interior particles — not on the free surface nor next to it — hold C_i = 0. The others
+//! (the free-surface band) carry a one-sided constraint, C_i ≤ 0, active in a Gauss–Newton
+//! step when they read over-dense at its start: a truncated kernel under-reads the density
+//! there, so a band particle reading below ρ0 says nothing, but one reading above it is
+//! compressed. Without the band's constraint the interior's λ pulled band particles in
+//! unopposed: in the Buchner tank at 0.01 m a cluster next to the surface went 1.33, 1.45,
+//! 1.57 ρ0 in three steps and the run blew up at t* = 6.8 (73 particles out, speeds of 10⁹ m/s);
+//! holding the band still instead left Martin & Moyce at a/40 at 0.035 (measured). Every water
+//! particle moves. A step ends when the worst constrained |C_i| is below the tolerance or after the
 //! given number of Gauss–Newton steps. Each particle's move is capped at [`MAX_MOVE`] dx, and
 //! never takes it behind a wall face; the walls are in the kernel sum, so a particle pressed
 //! onto a wall reads over-dense and is moved off it. Keeping moves out of a layer in front of
@@ -65,7 +71,8 @@ pub struct CorrectionReport {
     pub steps: u32,
     /// CG iterations over those steps.
     pub cg_iterations: u64,
-    /// Worst constrained |ρ/ρ0 − 1| before the first step and after the last.
+    /// Worst constrained |ρ/ρ0 − 1| (interior, and the band's excess over ρ0) before the first
+    /// step and after the last.
     pub error_before: f64,
     pub error_after: f64,
 }
@@ -167,15 +174,15 @@ impl LinearOperator for ConstraintOperator<'_> {
 }
 
 /// Moves the water `positions` (the rows of `nl`, whose targets index water then walls) so that
-/// every `constrained` particle's kernel-summed density approaches ρ0, in at most `max_steps`
-/// Gauss–Newton steps or until every constrained |ρ/ρ0 − 1| is below `tolerance`; `lattice_sum`
-/// is S.
+/// every `interior` particle's kernel-summed density approaches ρ0 and no other exceeds it, in
+/// at most `max_steps` Gauss–Newton steps or until every constrained |ρ/ρ0 − 1| is below
+/// `tolerance`; `lattice_sum` is S.
 #[allow(clippy::too_many_arguments)]
 pub fn correct(
     positions: &mut [Vector2<f64>],
     walls: &WallSet<2>,
     nl: &NeighbourList,
-    constrained: &[bool],
+    interior: &[bool],
     kernel: &Kernel<2>,
     lattice_sum: f64,
     dx: f64,
@@ -183,7 +190,6 @@ pub fn correct(
     tolerance: f64,
 ) -> CorrectionReport {
     let nw = positions.len();
-    let particle_of: Vec<usize> = (0..nw).filter(|&i| constrained[i]).collect();
     let mut row_of_pair = Vec::with_capacity(nl.targets.len());
     for i in 0..nw {
         row_of_pair.resize(nl.start[i + 1] as usize, i);
@@ -201,15 +207,22 @@ pub fn correct(
                     walls.position[j - nw]
                 }
         };
-        let residual: Vec<f64> = particle_of
-            .par_iter()
-            .map(|&i| {
+        let residual: Vec<f64> = (0..nw)
+            .into_par_iter()
+            .map(|i| {
                 let range = nl.start[i] as usize..nl.start[i + 1] as usize;
                 let sum: f64 = range.map(|p| kernel.w(x_ij(p).norm())).sum();
                 (kernel.w(0.0) + sum) * inv_s - 1.0
             })
             .collect();
-        let error = residual.iter().map(|c| c.abs()).fold(0.0, f64::max);
+        // interior particles hold ρ0; the others only may not exceed it
+        let particle_of: Vec<usize> = (0..nw)
+            .filter(|&i| interior[i] || residual[i] > 0.0)
+            .collect();
+        let error = particle_of
+            .iter()
+            .map(|&i| residual[i].abs())
+            .fold(0.0, f64::max);
         if report.steps == 0 {
             report.error_before = error;
         }
@@ -229,7 +242,7 @@ pub fn correct(
             // a constrained particle without neighbours: nothing to move
             return report;
         };
-        let rhs: Vec<f64> = residual.iter().map(|c| -c).collect();
+        let rhs: Vec<f64> = particle_of.iter().map(|&i| -residual[i]).collect();
         let mut lambda = vec![0.0; rhs.len()];
         let cg = CgOptions {
             rel_tol: CG_TOLERANCE,
@@ -280,7 +293,7 @@ mod tests {
 
     /// A 16 × 16 block of water on a floor of 3 wall rows (face at y = 0), its particles moved
     /// off the lattice by up to `jitter` dx (a fixed pseudo-random pattern); returns the water,
-    /// the walls, the constrained set (3 spacings in from the sides and top) and S.
+    /// the walls, the interior (3 spacings in from the sides and top) and S.
     fn jittered_block(jitter: f64) -> (Vec<Vector2<f64>>, WallSet<2>, Vec<bool>, Kernel<2>, f64) {
         let dx = 0.01;
         let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);
@@ -291,12 +304,12 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
-        let (mut water, mut constrained) = (Vec::new(), Vec::new());
+        let (mut water, mut interior) = (Vec::new(), Vec::new());
         for j in 0..16 {
             for i in 0..16 {
                 let lattice = Vector2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
                 water.push(lattice + Vector2::new(unit(), unit()) * (2.0 * jitter * dx));
-                constrained.push((3..13).contains(&i) && j < 13);
+                interior.push((3..13).contains(&i) && j < 13);
             }
         }
         let mut walls = WallSet::default();
@@ -316,25 +329,17 @@ mod tests {
                 lattice_sum += kernel.w(((i * i + j * j) as f64).sqrt() * dx);
             }
         }
-        (water, walls, constrained, kernel, lattice_sum)
+        (water, walls, interior, kernel, lattice_sum)
     }
 
     fn run(jitter: f64, steps: u32) -> (CorrectionReport, Vec<Vector2<f64>>, Vec<Vector2<f64>>) {
-        let (mut water, walls, constrained, kernel, s) = jittered_block(jitter);
+        let (mut water, walls, interior, kernel, s) = jittered_block(jitter);
         let start = water.clone();
         let nodes: Vec<Vector2<f64>> = water.iter().chain(&walls.position).copied().collect();
         let grid = CellGrid::new(&nodes, kernel.support());
         let nl = NeighbourList::build(&water, &grid, &nodes, kernel.support(), true);
         let report = correct(
-            &mut water,
-            &walls,
-            &nl,
-            &constrained,
-            &kernel,
-            s,
-            0.01,
-            steps,
-            1e-4,
+            &mut water, &walls, &nl, &interior, &kernel, s, 0.01, steps, 1e-4,
         );
         (report, start, water)
     }
@@ -351,6 +356,49 @@ mod tests {
             assert!((a - b).norm() <= 4.0 * MAX_MOVE * 0.01 * (1.0 + 1e-12));
             assert!(b.y > 0.0, "a particle behind the floor's face");
         }
+    }
+
+    #[test]
+    fn a_squeezed_particle_by_the_surface_is_spread_out_and_the_surface_not_pulled_to_rest_density()
+    {
+        let (mut water, walls, interior, kernel, s) = jittered_block(0.0);
+        // row j = 13, the lowest outside the interior (its kernel still reaches no air): particle
+        // i = 8 pushed 0.35 dx towards i = 7
+        let squeezed = 13 * 16 + 8;
+        water[squeezed].x -= 0.0035;
+        let nodes: Vec<Vector2<f64>> = water.iter().chain(&walls.position).copied().collect();
+        let grid = CellGrid::new(&nodes, kernel.support());
+        let nl = NeighbourList::build(&water, &grid, &nodes, kernel.support(), true);
+        let density = |x: &[Vector2<f64>], i: usize| {
+            let range = nl.start[i] as usize..nl.start[i + 1] as usize;
+            let sum: f64 = nl.targets[range]
+                .iter()
+                .map(|&j| {
+                    let y = if (j as usize) < x.len() {
+                        x[j as usize]
+                    } else {
+                        walls.position[j as usize - x.len()]
+                    };
+                    kernel.w((x[i] - y).norm())
+                })
+                .sum();
+            (kernel.w(0.0) + sum) / s
+        };
+        let before = density(&water, squeezed);
+        let far = 15 * 16 + 1;
+        let far_at = water[far];
+        let report = correct(
+            &mut water, &walls, &nl, &interior, &kernel, s, 0.01, 4, 1e-3,
+        );
+        let after = density(&water, squeezed);
+        println!("{report:?}: squeezed particle {before:.4} -> {after:.4} ρ0");
+        assert!(before > 1.01, "{before}");
+        assert!(after < 1.002, "{after}");
+        // a top-row particle (its kernel cut by the air: 0.8 ρ0) is not pulled up to ρ0
+        assert!(density(&water, far) < 0.9, "{}", density(&water, far));
+        // (it moves a little as the squeeze spreads along the band)
+        let moved = (water[far] - far_at).norm() / 0.01;
+        assert!(moved < 0.01, "moved {moved} dx");
     }
 
     #[test]

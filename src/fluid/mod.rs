@@ -7,11 +7,12 @@
 //!    over both; walls ask for none), and each pair's kernel value, gradient and Laplacian
 //!    factor F_ij, computed once and read by every sweep below;
 //! 2. geometry: kernel-summed density, position divergence ∇·r (free surface, see
-//!    [`free_surface`]) and concentration gradient ∇C (shifting); then the density-invariance position correction ([`density_correction`]): the interior
-//!    particles (not on the free surface nor next to it) are moved, velocities unchanged, until
-//!    their kernel-summed density is within `density_correction_tolerance` of ρ0 (or after
-//!    `density_correction_iterations` Gauss–Newton steps), and the pairs and the geometry are
-//!    computed again at the moved positions, with the free surface kept as marked;
+//!    [`free_surface`]) and concentration gradient ∇C (shifting); then the density-invariance
+//!    position correction ([`density_correction`]): the water is moved, velocities unchanged,
+//!    until the kernel-summed density of the interior (not on the free surface nor next to it)
+//!    is within `density_correction_tolerance` of ρ0 and no other particle's exceeds it (or
+//!    after `density_correction_iterations` Gauss–Newton steps), and the pairs and the geometry
+//!    are computed again at the moved positions, with the free surface kept as marked;
 //! 3. predictor v* = v^n + Δt (g + ν ∇²v^n), the laminar viscosity of Morris, Fox & Zhu (1997),
 //!    J. Comput. Phys. 136:214: ν ∇²v_i = Σ_j m_j 2ν/ρ0 F_ij v_ij with F_ij as in
 //!    [`shao_lo2003_ppe`]; at a no-slip wall v_ij is Morris's extrapolated relative velocity
@@ -529,12 +530,12 @@ impl FluidStage {
         // geometry again at the corrected positions (the free surface stays as marked)
         let correction_started = Instant::now();
         if self.options.density_correction_iterations > 0 {
-            let constrained: Vec<bool> = near_surface.iter().map(|&s| !s).collect();
+            let interior: Vec<bool> = near_surface.iter().map(|&s| !s).collect();
             let report = density_correction::correct(
                 &mut water.position,
                 walls,
                 &nl,
-                &constrained,
+                &interior,
                 &kernel,
                 self.lattice_sum,
                 dx,
