@@ -63,6 +63,11 @@ pub struct Summary {
     pub fluid_stage_detail_s: Option<crate::fluid::FluidTimers>,
     /// Largest |ρ/ρ0 − 1| of interior water particles over the run (kernel-summed density).
     pub water_density_error_max: f64,
+    /// The same before each step's density-invariance position correction, with the
+    /// free-surface band's excess over ρ0 (0 when the correction is off).
+    pub water_density_error_before_correction_max: f64,
+    /// Gauss–Newton steps of the density correction over the run.
+    pub water_density_correction_steps: u64,
     /// Water particles the no-penetration backstop had to put back in front of a wall face
     /// (the wall treatment normally keeps them off it; see `crate::fluid`).
     pub water_wall_guard_hits: u64,
@@ -147,6 +152,9 @@ fn summarise(
         }),
         fluid_stage_detail_s: fluid.map(|f| f.timers),
         water_density_error_max: fluid.map_or(0.0, |f| f.max_density_error),
+        water_density_error_before_correction_max: fluid
+            .map_or(0.0, |f| f.correction.max_error_before),
+        water_density_correction_steps: fluid.map_or(0, |f| f.correction.gauss_newton_steps),
         water_wall_guard_hits: fluid.map_or(0, |f| f.wall_guard_hits),
         water_particles_escaped: sim.water_escaped,
         water_escape_speed_max_m_s: sim.water_escape_speed_max,

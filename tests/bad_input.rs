@@ -133,6 +133,14 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
             "no strength",
         ),
         (
+            "density_correction_tolerance",
+            replace(
+                "spacing = 0.05",
+                "spacing = 0.05\n[numerics.fluid]\ndensity_correction_tolerance = 0.0",
+            ),
+            "numerics.fluid.density_correction_tolerance",
+        ),
+        (
             "unknown_shape",
             replace("shape = \"rectangle\"", "shape = \"circle\""),
             "circle",

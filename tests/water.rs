@@ -221,8 +221,9 @@ fn martin_moyce_front_at_coarse_spacing() {
         assert!(*e < 0.10, "front error {e} at T = {t}");
     }
     // incompressibility: max |ρ/ρ0 − 1| over interior particles (not on the free surface nor
-    // next to it) over the run, after the density-invariance position correction (0.004 at
-    // a/20; 0.050 without the correction)
+    // next to it) over the run, at the positions each step works from, that is after the
+    // density-invariance position correction, whose tolerance is 0.005 (0.005 at a/20; 0.050
+    // without the correction; what a step leaves before it is reported, 0.05)
     assert!(
         r.density_error_max < 0.01,
         "density error {}",

@@ -3,8 +3,9 @@
 //!
 //! The projection makes the velocity divergence-free, but the positions it advects drift off
 //! the rest density (truncation of the divergence, shifting, the wall contact): on Martin &
-//! Moyce at a/20 the worst interior particle read |ρ/ρ0 − 1| = 0.05, and 120 of them read more
-//! than 1%, with the PPE's density term as the only restoring force (measured). That term
+//! Moyce at a/20 the worst interior particle read |ρ/ρ0 − 1| = 0.05, and about 120 read more
+//! than 1% in an average step, with the PPE's density term as the only restoring force
+//! (measured). That term
 //! corrects through the Shao–Lo Laplacian, whose response is not the kernel sum's. Hu & Adams
 //! (2007), J. Comput. Phys. 227:264, enforce the density invariance in a second, position-only
 //! half step; we enforce it on the kernel sum itself, as one constraint per interior particle,
@@ -37,7 +38,10 @@
 //! 1.57 ρ0 in three steps and the run blew up at t* = 6.8 (73 particles out, speeds of 10⁹ m/s);
 //! holding the band still instead left Martin & Moyce at a/40 at 0.035 (measured). Every water
 //! particle moves. A step ends when the worst constrained |C_i| is below the tolerance or after the
-//! given number of Gauss–Newton steps. Each particle's move is capped at [`MAX_MOVE`] dx, and
+//! given number of Gauss–Newton steps. The pairs are the step's neighbour list at x^n: a
+//! particle moves at most 2 [`MAX_MOVE`] = 0.1 dx, and a pair that enters the support from its
+//! edge adds at most about 5·10⁻⁵ to C (cubic spline, h = 1.2 dx), far below the tolerance.
+//! Each particle's move is capped at [`MAX_MOVE`] dx, and
 //! never takes it behind a wall face; the walls are in the kernel sum, so a particle pressed
 //! onto a wall reads over-dense and is moved off it. Keeping moves out of a layer in front of
 //! the face (as shifting does within 0.5 dx) left the second row above the floor 2% over-dense:
@@ -53,15 +57,17 @@ use rayon::prelude::*;
 
 /// Largest move of one Gauss–Newton step, in spacings.
 pub const MAX_MOVE: f64 = 0.05;
-/// CG's relative residual and iteration limit for one Gauss–Newton step. Martin & Moyce at a/20
-/// with one Gauss–Newton step each time step: 5, 10, 15 and 20 iterations left 0.021, 0.011,
-/// 0.005 and 0.006; with up to two, 8 and 10 iterations 0.005 (measured). At a/40 one step of 15
-/// iterations left 0.020 and two 0.005, hence the default of two.
+/// CG's relative residual for one Gauss–Newton step.
 pub const CG_TOLERANCE: f64 = 1e-2;
+/// CG's iteration limit for one Gauss–Newton step. Martin & Moyce at a/20 with one Gauss–Newton
+/// step each time step: 5, 10, 15 and 20 iterations left 0.021, 0.011, 0.005 and 0.006; with up
+/// to two, 8 and 10 iterations 0.005 (measured). At a/40 one step of 15 iterations left 0.020
+/// and two 0.005, hence the default of two.
 pub const CG_ITERATIONS: usize = 15;
 
-/// Fewest particles a rayon task takes in the operator's sweeps (each is a few hundred
-/// nanoseconds; finer splitting spent its time waking threads).
+/// Fewest particles a rayon task takes in the operator's products, which CG calls twice an
+/// iteration (each particle is a few hundred nanoseconds; finer splitting spent its time waking
+/// threads).
 const ROWS_PER_TASK: usize = 1024;
 
 /// What one correction did.
@@ -190,16 +196,13 @@ pub fn correct(
     tolerance: f64,
 ) -> CorrectionReport {
     let nw = positions.len();
-    let mut row_of_pair = Vec::with_capacity(nl.targets.len());
-    for i in 0..nw {
-        row_of_pair.resize(nl.start[i + 1] as usize, i);
-    }
+    let row_of_pair = nl.pair_rows();
     let inv_s = 1.0 / lattice_sum;
     let mut workspace = CgWorkspace::new();
     let mut report = CorrectionReport::default();
     loop {
         let x_ij = |p: usize| {
-            let (i, j) = (row_of_pair[p], nl.targets[p] as usize);
+            let (i, j) = (row_of_pair[p] as usize, nl.targets[p] as usize);
             positions[i]
                 - if j < nw {
                     positions[j]
@@ -215,9 +218,10 @@ pub fn correct(
                 (kernel.w(0.0) + sum) * inv_s - 1.0
             })
             .collect();
-        // interior particles hold ρ0; the others only may not exceed it
+        // interior particles hold ρ0; the others only may not exceed it (a particle without
+        // neighbours has nothing to move against)
         let particle_of: Vec<usize> = (0..nw)
-            .filter(|&i| interior[i] || residual[i] > 0.0)
+            .filter(|&i| (interior[i] || residual[i] > 0.0) && !nl.of(i).is_empty())
             .collect();
         let error = particle_of
             .iter()
@@ -239,7 +243,7 @@ pub fn correct(
             .collect();
         let operator = ConstraintOperator::new(nl, &g, nw, &particle_of);
         let Ok(jacobi) = Jacobi::from_diagonal(operator.diagonal()) else {
-            // a constrained particle without neighbours: nothing to move
+            // only neighbours exactly at the support's edge (∇W = 0) give a zero diagonal
             return report;
         };
         let rhs: Vec<f64> = particle_of.iter().map(|&i| -residual[i]).collect();

@@ -201,11 +201,12 @@ impl SolveStats {
 /// Density-invariance position correction ([`density_correction`]) over a run.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CorrectionStats {
-    /// Gauss–Newton iterations, and CG iterations within them.
-    pub iterations: u64,
+    /// Gauss–Newton steps, and CG iterations within them.
+    pub gauss_newton_steps: u64,
     pub cg_iterations: u64,
-    /// Largest interior |ρ/ρ0 − 1| before the correction (what the last step's projection,
-    /// shifting and wall contact left), over all steps.
+    /// Largest constrained error before the correction, over all steps: interior |ρ/ρ0 − 1|
+    /// and the free-surface band's excess over ρ0 (what the last step's projection, shifting
+    /// and wall contact left).
     pub max_error_before: f64,
 }
 
@@ -320,11 +321,7 @@ fn pair_kernels(
     kernel: &Kernel<2>,
     e2: f64,
 ) -> Vec<PairKernel> {
-    let mut row_of_pair = Vec::with_capacity(nl.targets.len());
-    for i in 0..nl.start.len() - 1 {
-        row_of_pair.resize(nl.start[i + 1] as usize, i as u32);
-    }
-    row_of_pair
+    nl.pair_rows()
         .par_iter()
         .zip(&nl.targets)
         .map(|(&i, &j)| {
@@ -542,7 +539,7 @@ impl FluidStage {
                 self.options.density_correction_iterations,
                 self.options.density_correction_tolerance,
             );
-            self.correction.iterations += u64::from(report.steps);
+            self.correction.gauss_newton_steps += u64::from(report.steps);
             self.correction.cg_iterations += report.cg_iterations;
             self.correction.max_error_before =
                 self.correction.max_error_before.max(report.error_before);

@@ -130,8 +130,12 @@ pub struct MartinMoyce {
     pub height_rms: f64,
     pub water_particles_start: usize,
     pub water_particles_end: usize,
-    /// Largest |ρ/ρ0 − 1| of interior particles over the run.
+    /// Largest |ρ/ρ0 − 1| of interior particles over the run (at the positions each step works
+    /// from, after the density correction).
     pub density_error_max: f64,
+    /// The same before the density correction, with the free-surface band's excess over ρ0
+    /// (what each step's projection and shifting left).
+    pub density_error_before_correction: f64,
     pub steps: u64,
     pub wall_time_s: f64,
 }
@@ -178,6 +182,10 @@ pub fn martin_moyce(
             .fluid_stage
             .as_ref()
             .map_or(0.0, |f| f.max_density_error),
+        density_error_before_correction: sim
+            .fluid_stage
+            .as_ref()
+            .map_or(0.0, |f| f.correction.max_error_before),
         steps: sim.steps,
         wall_time_s: started.elapsed().as_secs_f64(),
     })

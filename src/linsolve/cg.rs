@@ -153,7 +153,13 @@ impl CgWorkspace {
             };
         }
         let target = opts.rel_tol * b_norm;
-        let mut r_norm = residual(a, b, x, r, partials).sqrt();
+        // from x = 0 (the density correction's start) the residual is b itself
+        let mut r_norm = if x.iter().all(|&v| v == 0.0) {
+            r.copy_from_slice(b);
+            b_norm
+        } else {
+            residual(a, b, x, r, partials).sqrt()
+        };
         let mut converged = r_norm <= target;
         let mut r_is_true = true;
         let mut iterations = 0;

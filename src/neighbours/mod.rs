@@ -205,6 +205,15 @@ impl NeighbourList {
     pub fn total_pairs(&self) -> usize {
         self.targets.len()
     }
+
+    /// The query particle of each pair, in the order of `targets`.
+    pub fn pair_rows(&self) -> Vec<u32> {
+        let mut rows = Vec::with_capacity(self.targets.len());
+        for i in 0..self.start.len().saturating_sub(1) {
+            rows.resize(self.start[i + 1] as usize, i as u32);
+        }
+        rows
+    }
 }
 
 #[cfg(test)]

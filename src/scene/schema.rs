@@ -191,7 +191,8 @@ pub struct FluidNumerics {
     /// (0 turns it off).
     #[serde(default = "default_density_correction_iterations")]
     pub density_correction_iterations: u32,
-    /// The correction stops when every interior |ρ/ρ0 − 1| is below this.
+    /// The correction stops when every interior |ρ/ρ0 − 1|, and every other particle's excess
+    /// of density over ρ0, is below this.
     #[serde(default = "default_density_correction_tolerance")]
     pub density_correction_tolerance: f64,
 }

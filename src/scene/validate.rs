@@ -254,6 +254,12 @@ fn check_water(scene: &Scene) -> Check {
             format!("must lie in (0, 1), got {}", f.cg_tolerance),
         );
     }
+    if !(f.density_correction_tolerance > 0.0 && f.density_correction_tolerance < 1.0) {
+        return fail(
+            "numerics.fluid.density_correction_tolerance",
+            format!("must lie in (0, 1), got {}", f.density_correction_tolerance),
+        );
+    }
     if f.cg_max_iterations == 0 {
         return fail("numerics.fluid.cg_max_iterations", "must be at least 1");
     }

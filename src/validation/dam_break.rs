@@ -43,17 +43,21 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         "Martin & Moyce: T = t√(2g/a), Z = x_front/a; the simulation at T − ΔT is compared with \
          the experiment at T for the one shift ΔT ∈ [0, 0.3] that minimises the squared error \
          (the experiment's release was not instantaneous). Front: the furthest water particle \
-         with at least 3 neighbours within 1.5 dx, plus dx/2."
+         with at least 3 neighbours within 1.5 dx, plus dx/2. Density: the worst interior \
+         particle (not on the free surface nor next to it) over the run, at the positions each \
+         step works from, after the density-invariance position correction (tolerance 0.005); \
+         before it, the worst the last step left, counting also the free-surface band's excess \
+         over ρ0."
             .into(),
     );
     let reference = read_xy_csv(&paths.data("martin_moyce_1952_front.csv"))?;
     let height_reference = read_xy_csv(&paths.data("martin_moyce_1952_height.csv"))?;
-    // three spacings with the case's shifting, and a/20 without it (the case keeps shifting on
-    // because this row is worse)
+    // three spacings with the case's shifting, and a/20 without it (the case keeps shifting on:
+    // without it the density error exceeds 1%)
     let runs: [(u32, bool); 4] = [(10, true), (20, true), (40, true), (20, false)];
     let mut rows = vec![
-        "| spacing | water particles | ΔT | RMS ΔZ | error T=1.5 | error T=2.0 | error T=2.5 | RMS Δη (height) | max abs(ρ/ρ0 − 1) | particles gone (lost or thrown out) | steps | wall (s) |".to_string(),
-        "|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
+        "| spacing | water particles | ΔT | RMS ΔZ | error T=1.5 | error T=2.0 | error T=2.5 | RMS Δη (height) | max abs(ρ/ρ0 − 1) | the same before the density correction | particles gone (lost or thrown out) | steps | wall (s) |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
     ];
     let mut height_series = vec![Series {
         label: "Martin & Moyce (1952)".into(),
@@ -105,7 +109,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
         let c = &r.comparison;
         let err = |t: f64| c.relative_error_near(t).unwrap_or(f64::NAN);
         rows.push(format!(
-            "| {label} | {} | {:.3} | {:.3} | {:.1}% | {:.1}% | {:.1}% | {:.3} | {:.3} | {} | {} | {:.1} |",
+            "| {label} | {} | {:.3} | {:.3} | {:.1}% | {:.1}% | {:.1}% | {:.3} | {:.3} | {:.3} | {} | {} | {:.1} |",
             r.water_particles_start,
             c.shift,
             c.rms,
@@ -114,6 +118,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, String> {
             100.0 * err(2.5),
             r.height_rms,
             r.density_error_max,
+            r.density_error_before_correction,
             r.water_particles_start - r.water_particles_end,
             r.steps,
             r.wall_time_s
