@@ -635,10 +635,14 @@ where
         let colour = rgb(series.colour);
         match series.style {
             SeriesStyle::Line => {
-                chart.draw_series(LineSeries::new(
-                    points.iter().copied(),
-                    colour.stroke_width(2),
-                ))?;
+                // one path per segment: a 2-pixel polyline joins its segments with mitres, and
+                // at a spike (up and straight down again) the mitre shot far past the frame
+                let style = colour.stroke_width(2);
+                chart.draw_series(
+                    points
+                        .windows(2)
+                        .map(|w| PathElement::new(vec![w[0], w[1]], style)),
+                )?;
             }
             SeriesStyle::Markers => {
                 let style = colour.stroke_width(2);
