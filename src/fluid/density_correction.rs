@@ -352,8 +352,8 @@ mod tests {
     fn a_jittered_block_on_a_floor_is_brought_back_to_the_rest_density() {
         let (report, start, end) = run(0.1, 4);
         println!("{report:?}");
-        // a jitter of ±0.1 dx leaves the worst interior particle 10% off ρ0; four Gauss–Newton
-        // steps bring it below 0.2% (measured: 0.099 before, 0.0002 after)
+        // a jitter of ±0.1 dx leaves the worst constrained particle 10% off ρ0; four
+        // Gauss–Newton steps bring it below 0.2% (measured: 0.106 before, 0.0009 after)
         assert!(report.error_before > 0.02, "{report:?}");
         assert!(report.error_after < 0.002, "{report:?}");
         for (a, b) in start.iter().zip(&end) {
