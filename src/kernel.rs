@@ -63,6 +63,19 @@ impl<const D: usize> Kernel<D> {
         2.0 * self.h
     }
 
+    /// Σ_j W(|x_j|) over a full square lattice of spacing `dx` around a particle at its centre,
+    /// the particle itself included (2D): the kernel sum of a particle with full support.
+    pub fn lattice_sum(&self, dx: f64) -> f64 {
+        let reach = (self.support() / dx).ceil() as i64;
+        let mut sum = 0.0;
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                sum += self.w(((i * i + j * j) as f64).sqrt() * dx);
+            }
+        }
+        sum
+    }
+
     /// W(r).
     pub fn w(&self, r: f64) -> f64 {
         let q = r / self.h;

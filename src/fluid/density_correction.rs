@@ -326,13 +326,7 @@ mod tests {
                 walls.face_distance.push((j as f64 - 0.5) * dx);
             }
         }
-        let reach = (kernel.support() / dx).ceil() as i64;
-        let mut lattice_sum = 0.0;
-        for i in -reach..=reach {
-            for j in -reach..=reach {
-                lattice_sum += kernel.w(((i * i + j * j) as f64).sqrt() * dx);
-            }
-        }
+        let lattice_sum = kernel.lattice_sum(dx);
         (water, walls, interior, kernel, lattice_sum)
     }
 

@@ -91,8 +91,8 @@
 //! step after step: on `geosph bench impact` 5 of 12 landings kept every particle, and with the
 //! diagonal term 10 of 12. With the term only for p_i > 0 in the last step, a particle leaving
 //! the free surface (p = 0) next to a wall got no diagonal term, took 228 kPa from its first
-//! solve as an unknown and 17 m/s from the push-back (measured at the Buchner tank's impact). In the free-surface band (on the surface or next
-//! to it) ∇C comes from the missing air and the term lifts the top layers along a wall
+//! solve as an unknown and 17 m/s from the push-back (measured at the Buchner tank's impact).
+//! In the free-surface band (on the surface or next to it) ∇C comes from the missing air and the term lifts the top layers along a wall
 //! (hydrostatic tank: 1184 Pa error against 147 Pa allowed), so there it acts only within
 //! [`PUSH_BACK_LAYER`] dx of a face. Measured on the Buchner tank at 0.02 m over six runs that
 //! differ only in where their steps land (frame times), to 1.7 s: with neither wall contact
@@ -403,13 +403,7 @@ impl FluidStage {
         dx: f64,
         walls: usize,
     ) -> Self {
-        let reach = (kernel.support() / dx).ceil() as i64;
-        let mut lattice_sum = 0.0;
-        for i in -reach..=reach {
-            for j in -reach..=reach {
-                lattice_sum += kernel.w(((i * i + j * j) as f64).sqrt() * dx);
-            }
-        }
+        let lattice_sum = kernel.lattice_sum(dx);
         FluidStage {
             kernel,
             spacing: dx,

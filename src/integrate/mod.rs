@@ -385,17 +385,7 @@ impl Simulation {
             self.water_escaped += 1;
             self.water_escape_speed_max = self.water_escape_speed_max.max(v.norm());
         }
-        fn retain<T>(v: &mut Vec<T>, keep: &[bool]) {
-            let mut k = keep.iter();
-            v.retain(|_| *k.next().unwrap());
-        }
-        retain(&mut w.position, &keep);
-        retain(&mut w.velocity, &keep);
-        retain(&mut w.density, &keep);
-        retain(&mut w.mass, &keep);
-        retain(&mut w.pressure, &keep);
-        retain(&mut w.free_surface, &keep);
-        retain(&mut w.id, &keep);
+        w.retain(&keep);
     }
 
     fn check_state(&self) -> Result<(), Breakdown> {

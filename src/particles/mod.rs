@@ -61,6 +61,21 @@ impl<const D: usize> FluidSet<D> {
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
     }
+
+    /// Keeps the particles whose entry of `keep` is true, in order.
+    pub fn retain(&mut self, keep: &[bool]) {
+        fn retain<T>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut k = keep.iter();
+            v.retain(|_| *k.next().unwrap());
+        }
+        retain(&mut self.position, keep);
+        retain(&mut self.velocity, keep);
+        retain(&mut self.density, keep);
+        retain(&mut self.mass, keep);
+        retain(&mut self.pressure, keep);
+        retain(&mut self.free_surface, keep);
+        retain(&mut self.id, keep);
+    }
 }
 
 /// Fixed wall particles. Each knows its wall face: the unit normal into the domain and its own
