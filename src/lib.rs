@@ -10,12 +10,14 @@
 //!
 //! kernel · linsolve · scene → particles · neighbours → boundary → soil · fluid → coupling → integrate → output · run · stability → validation · bench → main
 //!
-//! (`coupling`, the pore-water–soil interaction, is still to come.)
+//! ([`coupling`], the pore-water–soil interaction, gives the water the porosity and drag of
+//! soil held in place; the moving skeleton's side is still to come.)
 //!
 //! Sign convention: stress tension positive (Bui et al. 2008); SI units throughout.
 
 pub mod bench;
 pub mod boundary;
+pub mod coupling;
 pub mod fluid;
 pub mod integrate;
 pub mod kernel;

@@ -22,6 +22,9 @@ pub struct RunOptions {
 pub struct ParticleCounts {
     pub soil: usize,
     pub water: usize,
+    /// Water particles in soil (porosity below 1) at the end, and the rest.
+    pub pore_water: usize,
+    pub free_water: usize,
     pub wall: usize,
 }
 
@@ -122,6 +125,7 @@ fn summarise(
     let t = sim.timers;
     let fluid = sim.fluid_stage.as_ref();
     let fluid_time = fluid.map_or(0.0, |f| f.timers.total());
+    let pore_water = sim.water.porosity.iter().filter(|&&n| n < 1.0).count();
     Summary {
         case: sim.scene.name.clone(),
         title: sim.scene.case.title.clone(),
@@ -131,6 +135,8 @@ fn summarise(
         particles: ParticleCounts {
             soil: sim.soil.len(),
             water: sim.water.len(),
+            pore_water,
+            free_water: sim.water.len() - pore_water,
             wall: sim.walls.len(),
         },
         steps: sim.steps,
@@ -146,7 +152,7 @@ fn summarise(
             neighbours: t.neighbours,
             soil: t.soil_strain_stress + t.soil_momentum + t.integrate,
             fluid: fluid_time,
-            coupling: 0.0,
+            coupling: sim.coupling.as_ref().map_or(0.0, |c| c.seconds),
             output: t.output,
         },
         soil_stage_detail_s: t,

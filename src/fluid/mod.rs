@@ -75,6 +75,7 @@ pub mod density_correction;
 pub mod density_error;
 pub mod free_surface;
 pub mod lind2012_shifting;
+pub mod seepage;
 pub mod shao_lo2003_ppe;
 pub mod walls;
 
@@ -236,6 +237,9 @@ struct PairKernel {
 #[derive(Clone, Copy, Default)]
 struct Geometry {
     kernel_sum: f64,
+    /// Σ_j (m_j/ρ0) W_ij over water (itself included) and walls (water volume n_b dx²): the
+    /// water's volume fraction times S dx² (S the lattice sum).
+    water_sum: f64,
     div_r: f64,
     /// ∇C with Lind et al.'s anti-pairing term (drives the shifting).
     grad_c: Vector2<f64>,
@@ -285,23 +289,25 @@ fn neighbours_of<'a>(
         .zip(&pairs[range])
 }
 
-/// Per-particle geometry of the water (the rows of `nl`) from its pairs.
+/// Per-particle geometry of the water (the rows of `nl`) from its pairs; `volume` and
+/// `water_volume` are every node's V_j and m_j/ρ0 ([`Neighbourhood`]).
 fn geometry_of(
     nl: &NeighbourList,
     pairs: &[PairKernel],
     walls: &WallSet<2>,
     nodes_x: &[Vector2<f64>],
     kernel: &Kernel<2>,
+    (volume, water_volume): (&[f64], &[f64]),
     dx: f64,
 ) -> Vec<Geometry> {
     let nw = nl.start.len() - 1;
-    let vol = dx * dx;
     let w_dx = kernel.w(dx);
     (0..nw)
         .into_par_iter()
         .map(|i| {
             let mut geo = Geometry {
                 kernel_sum: kernel.w(0.0),
+                water_sum: water_volume[i] * kernel.w(0.0),
                 wall_face: f64::INFINITY,
                 ..Geometry::default()
             };
@@ -311,8 +317,10 @@ fn geometry_of(
                     let face = walls.distance_in_front(j - nw, &nodes_x[i]);
                     geo.wall_face = geo.wall_face.min(face);
                 }
+                let vol = volume[j];
                 m -= pk.x_ij * pk.grad.transpose() * vol;
                 geo.kernel_sum += pk.w;
+                geo.water_sum += water_volume[j] * pk.w;
                 geo.div_r -= vol * pk.x_ij.dot(&pk.grad);
                 let pairing = 1.0
                     + lind2012_shifting::PAIRING_R
@@ -336,6 +344,11 @@ fn geometry_of(
 struct Neighbourhood {
     /// Positions of the nodes: the water particles 0..n_water, then the wall particles.
     nodes_x: Vec<Vector2<f64>>,
+    /// Every node's volume V_j: m_j/(n_j ρ0) for water (the mixture volume it stands for; dx²
+    /// in free water), dx² for walls.
+    volume: Vec<f64>,
+    /// Every node's water volume m_j/ρ0 (n_b dx² for walls, [`WallSet::porosity`]).
+    water_volume: Vec<f64>,
     n_water: usize,
     /// The cell grid over all nodes (its cell order numbers the pressure unknowns).
     grid: CellGrid<2>,
@@ -346,18 +359,33 @@ struct Neighbourhood {
 }
 
 impl Neighbourhood {
-    fn new(water: &FluidSet<2>, walls: &WallSet<2>, kernel: &Kernel<2>, dx: f64) -> Self {
+    fn new(
+        water: &FluidSet<2>,
+        walls: &WallSet<2>,
+        kernel: &Kernel<2>,
+        dx: f64,
+        rho0: f64,
+    ) -> Self {
         let nodes_x: Vec<Vector2<f64>> = water
             .position
             .iter()
             .chain(&walls.position)
             .copied()
             .collect();
+        let water_volume: Vec<f64> = (water.mass.iter().map(|m| m / rho0))
+            .chain(walls.porosity.iter().map(|n| n * dx * dx))
+            .collect();
+        let volume: Vec<f64> = (water.mass.iter().zip(&water.porosity))
+            .map(|(m, n)| m / (n * rho0))
+            .chain(std::iter::repeat_n(dx * dx, walls.len()))
+            .collect();
         // only the water asks for neighbours (water and walls): wall–wall pairs are never used
         let grid = CellGrid::new(&nodes_x, kernel.support());
         let nl = NeighbourList::build(&water.position, &grid, &nodes_x, kernel.support(), true);
         let mut hood = Neighbourhood {
             nodes_x,
+            volume,
+            water_volume,
             n_water: water.len(),
             grid,
             nl,
@@ -372,7 +400,16 @@ impl Neighbourhood {
     fn evaluate(&mut self, walls: &WallSet<2>, kernel: &Kernel<2>, dx: f64) {
         let e2 = shao_lo2003_ppe::eta2(kernel);
         self.pairs = pair_kernels(&self.nl, &self.nodes_x, kernel, e2);
-        self.geometry = geometry_of(&self.nl, &self.pairs, walls, &self.nodes_x, kernel, dx);
+        let volumes = (&self.volume[..], &self.water_volume[..]);
+        self.geometry = geometry_of(
+            &self.nl,
+            &self.pairs,
+            walls,
+            &self.nodes_x,
+            kernel,
+            volumes,
+            dx,
+        );
     }
 
     /// The pairs and the geometry again after the water moved to `water_x` (the neighbour
@@ -430,6 +467,12 @@ struct StepData<'a> {
     near_surface: Vec<bool>,
     /// Who takes the walls' push-back (when its pressure is positive), see [`walls`].
     pushed_back: Vec<bool>,
+    /// Every water particle's 1/(1 + β_i), β_i = B_i Δt/(n_i ρ0) its drag number
+    /// ([`seepage`]; 1 in free water).
+    relief: Vec<f64>,
+    /// Every water particle's mobility over Δt, M_i/Δt = n_i/(ρ0 (1 + β_i)) ([`seepage`];
+    /// 1/ρ0 in free water).
+    mobility: Vec<f64>,
     g: Vector2<f64>,
     dt: f64,
 }
@@ -509,10 +552,12 @@ impl FluidStage {
         }
     }
 
-    /// ρ_i = ρ0 Σ_j W_ij / S from the kernel sums of `geometry`.
-    fn set_density(&self, density: &mut [f64], geometry: &[Geometry]) {
-        for (rho, geo) in density.iter_mut().zip(geometry) {
-            *rho = self.rest_density * geo.kernel_sum / self.lattice_sum;
+    /// ρ_i = ρ0 (Σ_j (m_j/ρ0) W_ij / (S dx²) + 1 − n_i): ρ0 times the volume fractions of water
+    /// and grains at i, ρ0 Σ_j W_ij / S in free water (n_i = 1, m_j = ρ0 dx²).
+    fn set_density(&self, density: &mut [f64], geometry: &[Geometry], porosity: &[f64]) {
+        let full = self.lattice_sum * self.volume();
+        for ((rho, geo), n) in density.iter_mut().zip(geometry).zip(porosity) {
+            *rho = self.rest_density * (geo.water_sum / full + 1.0 - n);
         }
     }
 
@@ -547,23 +592,32 @@ impl FluidStage {
     ) -> Result<(), FluidError> {
         let mut clock = StepClock::start();
         // 1. neighbours, pair kernels and geometry at x^n
-        let mut hood = Neighbourhood::new(water, walls, &self.kernel, self.spacing);
+        let mut hood =
+            Neighbourhood::new(water, walls, &self.kernel, self.spacing, self.rest_density);
         clock.neighbours_done = Instant::now();
 
         // 2. density, free surface, position-based density constraint
-        self.set_density(&mut water.density, &hood.geometry);
+        self.set_density(&mut water.density, &hood.geometry, &water.porosity);
         let marks = self.mark_free_surface(&hood, &mut water.free_surface, g);
         let correction_started = Instant::now();
         self.correct_density(water, walls, &mut hood, &marks.interior);
         clock.density_correction = correction_started.elapsed().as_secs_f64();
-        let pushed_back = walls::takes_push_back(&hood.geometry, &marks.near_surface, self.spacing);
+        let pushed_back = walls::takes_push_back(
+            &hood.geometry,
+            &marks.near_surface,
+            &water.porosity,
+            self.spacing,
+        );
         self.record_density_error(&marks, &water.density);
+        let (relief, mobility) = seepage::relief_and_mobility(water, self.rest_density, dt);
         let step = StepData {
             walls,
             hood,
             nodes: marks.nodes,
             near_surface: marks.near_surface,
             pushed_back,
+            relief,
+            mobility,
             g: *g,
             dt,
         };
@@ -596,11 +650,12 @@ impl FluidStage {
         self.spacing * self.spacing
     }
 
-    /// The pair weight of the volume form ([`shao_lo2003_ppe`]), w_ij = V_i V_j 2 c_ij with
-    /// c_ij the pair-mean porosity over ρw: 1/ρ0 in free water, so w = 2 V²/ρ0.
-    fn pair_weight(&self) -> f64 {
-        let vol = self.volume();
-        2.0 * vol * vol / self.rest_density
+    /// The pair weight of the volume form ([`shao_lo2003_ppe`]) between water particle i and
+    /// water node j, w_ij = V_i V_j 2 c_ij with c_ij the harmonic mean of the mobilities over
+    /// Δt ([`seepage`]): 2 V²/ρ0 in free water.
+    fn pair_weight(step: &StepData, i: usize, j: usize) -> f64 {
+        let (v, c) = (&step.hood.volume, &step.mobility);
+        v[i] * v[j] * 2.0 * seepage::harmonic_mean(c[i], c[j])
     }
 
     /// Phase 2: the free surface and the roles of the nodes ([`free_surface`]): a water particle
@@ -685,11 +740,16 @@ impl FluidStage {
         if self.options.density_correction_iterations == 0 {
             return;
         }
+        // pore water is held by the projection alone (the constraint's kernel sums count free
+        // water only)
+        let constrained: Vec<bool> = (interior.iter().zip(&water.porosity))
+            .map(|(&inside, &n)| inside && n == 1.0)
+            .collect();
         let report = density_correction::correct(
             &mut water.position,
             walls,
             &hood.nl,
-            interior,
+            &constrained,
             &self.kernel,
             self.lattice_sum,
             self.spacing,
@@ -702,7 +762,7 @@ impl FluidStage {
             self.correction.max_error_before.max(report.error_before);
         if report.steps > 0 {
             hood.water_moved(&water.position, walls, &self.kernel, self.spacing);
-            self.set_density(&mut water.density, &hood.geometry);
+            self.set_density(&mut water.density, &hood.geometry, &water.porosity);
         }
     }
 
@@ -722,7 +782,7 @@ impl FluidStage {
     /// ([`walls::CONTACT_LAYER`]).
     fn predict(&self, step: &StepData, water: &FluidSet<2>) -> Prediction {
         let (nw, walls, dt, g) = (step.hood.n_water, step.walls, step.dt, &step.g);
-        let (dx, vol, nu) = (self.spacing, self.volume(), self.viscosity);
+        let (dx, nu) = (self.spacing, self.viscosity);
         let (v_star, explicit_accel) = (0..nw)
             .into_par_iter()
             .map(|i| {
@@ -739,7 +799,7 @@ impl FluidStage {
                             }
                             boundary::relative_velocity(walls, b, x_i, &water.velocity[i], dx)
                         };
-                        lap += v_ij * (vol * 2.0 * pk.f);
+                        lap += v_ij * (step.hood.volume[j] * 2.0 * pk.f);
                     }
                 }
                 let a = g + lap * nu;
@@ -757,8 +817,10 @@ impl FluidStage {
     }
 
     /// The right-hand side of every row before the fixed columns move over: −V_i s_i,
-    /// s_i = ∇·v*_i/Δt (+ the density term of the `blend` or `density_invariance` source), plus
-    /// the Neumann flux of the walls Σ_b w_ib F_ib ρ0 g·x_ib (see the module documentation).
+    /// s_i = ∇·J̃*_i/Δt (+ the density term of the `blend` or `density_invariance` source), less
+    /// the hydrostatic part of the pair terms Σ_j w_ij F_ij ρ0 g·x_ij over the water
+    /// neighbours (the equation is written for p − ρ0 g·x, see [`seepage`]; wall pairs then
+    /// drop out with the mirror).
     fn row_sources(
         &self,
         step: &StepData,
@@ -772,31 +834,41 @@ impl FluidStage {
             PpeSource::Blend => self.options.blend_weight,
         };
         let (nw, dt, g) = (step.hood.n_water, step.dt, &step.g);
-        let (rho0, vol, weight) = (self.rest_density, self.volume(), self.pair_weight());
+        let (rho0, vol) = (self.rest_density, &step.hood.volume);
         let relaxation_dt = stable_dt.max(dt);
-        let wall_v_star = g * dt;
+        // u_j = ρ0 (v*_j − g Δt): J̃*_j = (M_j/Δt) u_j; walls are at rest (u = 0)
+        let u_of = |j: usize| {
+            if j < nw {
+                (v_star[j] - g * dt) * rho0
+            } else {
+                Vector2::zeros()
+            }
+        };
         (0..step.nodes.len())
             .into_par_iter()
             .map(|i| {
                 if step.nodes[i] != Node::Unknown {
                     return 0.0;
                 }
-                let mut div = 0.0;
-                let mut wall_flux = 0.0;
+                let (mut div, mut hydrostatic) = (0.0, 0.0);
+                let flux_i = u_of(i) * step.mobility[i];
                 for (j, pk) in step.hood.row(i) {
-                    let v_ji = if j < nw {
-                        v_star[j] - v_star[i]
+                    let flux_j = if j < nw {
+                        hydrostatic +=
+                            Self::pair_weight(step, i, j) * pk.f * rho0 * g.dot(&pk.x_ij);
+                        u_of(j) * seepage::harmonic_mean(step.mobility[i], step.mobility[j])
                     } else {
-                        wall_flux += weight * pk.f * rho0 * g.dot(&pk.x_ij);
-                        wall_v_star - v_star[i]
+                        Vector2::zeros()
                     };
-                    div += vol * v_ji.dot(&pk.grad);
+                    div += vol[j] * (flux_j - flux_i).dot(&pk.grad);
                 }
                 let mut s = div / dt;
                 if gamma > 0.0 {
-                    s += gamma * (rho0 - density[i]) / (rho0 * dt * relaxation_dt);
+                    // relaxed at the pressure it takes in free water (see `seepage`)
+                    let relaxation = gamma * step.relief[i];
+                    s += relaxation * (rho0 - density[i]) / (rho0 * dt * relaxation_dt);
                 }
-                -vol * s + wall_flux
+                -vol[i] * s - hydrostatic
             })
             .collect()
     }
@@ -813,14 +885,13 @@ impl FluidStage {
     ) -> Result<PpeSystem, FluidError> {
         let row_source = self.row_sources(step, &water.density, v_star, stable_dt);
         clock.predict_done = Instant::now();
-        let weight = self.pair_weight();
         let pairs = &step.hood.pairs;
         let mut system = shao_lo2003_ppe::assemble_with(
             step.hood.grid.points_in_cell_order(),
             &step.hood.nl,
             &step.nodes,
             &row_source,
-            |p, _, _| weight * pairs[p].f,
+            |p, i, j| Self::pair_weight(step, i, j) * pairs[p].f,
         )
         .map_err(FluidError::Solver)?;
         walls::add_push_back_diagonal(
@@ -828,8 +899,8 @@ impl FluidStage {
             &step.pushed_back,
             &water.pressure,
             &step.hood.geometry,
-            self.volume(),
-            self.rest_density,
+            &step.hood.volume,
+            &step.mobility,
         );
         Ok(system)
     }
@@ -926,7 +997,7 @@ impl FluidStage {
             .into_par_iter()
             .map(|i| {
                 let grad_p = this.pressure_gradient(step, node_pressure, i);
-                let mut v = prediction.v_star[i] - grad_p * (dt / rho0);
+                let mut v = (prediction.v_star[i] - grad_p * (dt / rho0)) * step.relief[i];
                 // the explicit (body force and viscous) acceleration; the pressure is implicit
                 // and the wall contact a kinematic constraint (see [`walls`])
                 let accel = prediction.explicit_accel[i];
@@ -952,7 +1023,7 @@ impl FluidStage {
     /// correction; a wall neighbour's p_j is the hydrostatic mirror of p_i), plus the walls'
     /// push-back 2 p_i ∇C_i where particle i takes it.
     fn pressure_gradient(&self, step: &StepData, node_pressure: &[f64], i: usize) -> Vector2<f64> {
-        let (nw, vol, rho0) = (step.hood.n_water, self.volume(), self.rest_density);
+        let (nw, vol, rho0) = (step.hood.n_water, &step.hood.volume, self.rest_density);
         let geo = &step.hood.geometry[i];
         let mut grad_p = Vector2::zeros();
         let p_i = node_pressure[i];
@@ -963,7 +1034,7 @@ impl FluidStage {
                 // the wall as the hydrostatic mirror of particle i (Neumann condition)
                 walls::hydrostatic_mirror(p_i, rho0, &step.g, &pk.x_ij)
             };
-            grad_p += pk.grad * (vol * (p_j - p_i));
+            grad_p += pk.grad * (vol[j] * (p_j - p_i));
         }
         let mut grad_p = geo.correction * grad_p;
         if step.pushed_back[i] && p_i > 0.0 {

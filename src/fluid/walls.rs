@@ -110,33 +110,40 @@ pub(super) fn keep_off_wall(
     }
 }
 
-/// Who takes the walls' push-back (when its pressure is positive): a particle with a wall
-/// neighbour, in the free-surface band only within PUSH_BACK_LAYER dx of a face.
-pub(super) fn takes_push_back(geometry: &[Geometry], near_surface: &[bool], dx: f64) -> Vec<bool> {
-    geometry
-        .iter()
-        .zip(near_surface)
-        .map(|(geo, &near)| {
+/// Who takes the walls' push-back (when its pressure is positive): a free-water particle
+/// (porosity 1) with a wall neighbour, in the free-surface band only within PUSH_BACK_LAYER dx
+/// of a face. Water in or at the edge of soil does not: its ∇C carries the porosity's smearing
+/// across the soil face, and 2 p ∇C then pulls on it (measured: the pore pressure of a held
+/// submerged layer 0.04 γw D off after one step, 0.002 without).
+pub(super) fn takes_push_back(
+    geometry: &[Geometry],
+    near_surface: &[bool],
+    porosity: &[f64],
+    dx: f64,
+) -> Vec<bool> {
+    (geometry.iter().zip(near_surface).zip(porosity))
+        .map(|((geo, &near), &n)| {
             let face = geo.wall_face;
-            face.is_finite() && (!near || face < PUSH_BACK_LAYER * dx)
+            n == 1.0 && face.is_finite() && (!near || face < PUSH_BACK_LAYER * dx)
         })
         .collect()
 }
 
-/// The push-back's share of particle i's own divergence, 2 |∇C_i|² p_i / ρ0, on the diagonal of
-/// every unknown that may take it (`pushed_back` and p_i ≥ 0 in the last step, `pressure`).
+/// The push-back's share of particle i's own divergence, 2 |∇C_i|² p_i (M_i/Δt) (M_i/Δt = 1/ρ0
+/// in free water, the mobility in pores: [`super::seepage`]), on the diagonal of every unknown
+/// that may take it (`pushed_back` and p_i ≥ 0 in the last step, `pressure`).
 pub(super) fn add_push_back_diagonal(
     system: &mut PpeSystem,
     pushed_back: &[bool],
     pressure: &[f64],
     geometry: &[Geometry],
-    volume: f64,
-    rho0: f64,
+    volume: &[f64],
+    mobility: &[f64],
 ) {
     for (k, &n) in system.node_of_unknown.iter().enumerate() {
         let i = n as usize;
         if pushed_back[i] && pressure[i] >= 0.0 {
-            let diagonal = volume * 2.0 * geometry[i].grad_c_plain.norm_squared() / rho0;
+            let diagonal = volume[i] * 2.0 * geometry[i].grad_c_plain.norm_squared() * mobility[i];
             system.matrix.add_to_diagonal(k, diagonal);
         }
     }

@@ -10,6 +10,7 @@ mod initial_stress;
 pub use initial_stress::RampReport;
 
 use crate::boundary;
+use crate::coupling::Coupling;
 use crate::fluid::{FluidError, FluidStage};
 use crate::kernel::Kernel;
 use crate::neighbours::{CellGrid, NeighbourList};
@@ -95,6 +96,8 @@ pub struct Simulation {
     pub water: FluidSet<2>,
     /// Present only when the scene has water.
     pub fluid_stage: Option<FluidStage>,
+    /// Present only when the scene has water and porous soil.
+    pub coupling: Option<Coupling>,
     pub walls: WallSet<2>,
     pub gravity: Vector2<f64>,
     pub time: f64,
@@ -128,7 +131,7 @@ impl Simulation {
     pub fn new(scene: Scene) -> Result<Simulation, CaseError> {
         let (soil, mut taken) = build_soil(&scene);
         let water = build_water(&scene, &mut taken);
-        let walls = build_walls(&scene, &mut taken);
+        let mut walls = build_walls(&scene, &mut taken);
         let n = &scene.case.numerics;
         let kernel = Kernel::<2>::new(n.kernel, scene.smoothing_length());
         let dx = scene.spacing();
@@ -161,6 +164,7 @@ impl Simulation {
                 walls.len(),
             )
         });
+        let coupling = Coupling::new(&scene, kernel, &soil, &water, &mut walls);
         let g = &scene.case.physics.gravity;
         let bounds = particle_bounds(&soil, &water, &walls);
         let domain = domain_box(bounds, !walls.is_empty(), dx);
@@ -173,6 +177,7 @@ impl Simulation {
             soil_stage,
             water,
             fluid_stage,
+            coupling,
             walls,
             time: 0.0,
             steps: 0,
@@ -206,7 +211,8 @@ impl Simulation {
         let h = self.kernel.h;
         let cfl = self.scene.case.time.cfl;
         let mut dt = f64::INFINITY;
-        if let Some(stage) = &self.soil_stage {
+        let soil_moves = self.soil_moves();
+        if let (Some(stage), true) = (&self.soil_stage, soil_moves) {
             let vmax = self
                 .soil
                 .velocity
@@ -215,7 +221,7 @@ impl Simulation {
                 .fold(0.0, f64::max);
             dt = dt.min(cfl * h / (stage.max_wave_speed() + vmax));
         }
-        if self.soil_stage.is_some() || self.fluid_stage.is_none() {
+        if soil_moves || self.fluid_stage.is_none() {
             let a = self.max_acceleration.max(self.gravity.norm());
             if a > 0.0 {
                 dt = dt.min(0.25 * (h / a).sqrt());
@@ -294,11 +300,14 @@ impl Simulation {
             self.steps += 1;
             return Ok(dt);
         }
-        if self.soil_stage.is_some() {
+        if self.soil_moves() {
             self.soil_step(dt);
         }
         if let Some(fluid) = self.fluid_stage.as_mut() {
             if self.damping == 0.0 {
+                if let Some(coupling) = self.coupling.as_mut() {
+                    coupling.update(&mut self.water, &self.soil, &self.walls);
+                }
                 let g = self.gravity * self.gravity_scale;
                 fluid
                     .step(&mut self.water, &self.walls, &g, dt, stable)
@@ -353,6 +362,9 @@ impl Simulation {
         let soil = &mut self.soil;
         let mut amax: f64 = 0.0;
         for i in 0..soil.len() {
+            if soil.held_until[i] > self.time {
+                continue;
+            }
             soil.velocity[i] += stage.acceleration[i] * dt;
             soil.position[i] += soil.velocity[i] * dt;
             soil.density[i] += stage.density_rate[i] * dt;
@@ -364,6 +376,11 @@ impl Simulation {
         self.timers.soil_strain_stress += (t2 - t1).as_secs_f64();
         self.timers.soil_momentum += (t3 - t2).as_secs_f64();
         self.timers.integrate += (t4 - t3).as_secs_f64();
+    }
+
+    /// Whether some soil particle is free to move now (not held in place).
+    fn soil_moves(&self) -> bool {
+        self.soil_stage.is_some() && self.soil.held_until.iter().any(|&t| t <= self.time)
     }
 
     /// Removes the water particles that left the domain over its top or past its sides (beyond

@@ -6,7 +6,7 @@
 use crate::scene::lattice::{cell_centre, LatticePolygon};
 use crate::scene::{Scene, Slip, WallSpec};
 use nalgebra::{Matrix3, SVector};
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 /// Soil particles.
 #[derive(Clone, Debug, Default)]
@@ -23,6 +23,8 @@ pub struct SoilSet<const D: usize> {
     pub plastic_strain: Vec<f64>,
     /// Index into the scene's material table.
     pub material: Vec<u16>,
+    /// Held in place (velocity zero, position fixed) until this time (s).
+    pub held_until: Vec<f64>,
     pub id: Vec<u32>,
 }
 
@@ -48,6 +50,11 @@ pub struct FluidSet<const D: usize> {
     pub mass: Vec<f64>,
     /// Pressure (Pa), positive in compression; 0 on the free surface.
     pub pressure: Vec<f64>,
+    /// Porosity n the particle sees (1 in free water; set by the coupling each step in pores).
+    pub porosity: Vec<f64>,
+    /// Drag coefficient B = n² γw / k (kg/(m³ s)) of held soil on the water, the seepage force
+    /// per unit volume being −B v (0 in free water; set by the coupling each step).
+    pub drag: Vec<f64>,
     /// Whether the particle was on the free surface (p = 0 imposed) in the last pressure solve.
     pub free_surface: Vec<bool>,
     pub id: Vec<u32>,
@@ -73,6 +80,8 @@ impl<const D: usize> FluidSet<D> {
         retain(&mut self.density, keep);
         retain(&mut self.mass, keep);
         retain(&mut self.pressure, keep);
+        retain(&mut self.porosity, keep);
+        retain(&mut self.drag, keep);
         retain(&mut self.free_surface, keep);
         retain(&mut self.id, keep);
     }
@@ -90,6 +99,9 @@ pub struct WallSet<const D: usize> {
     pub stress: Vec<Matrix3<f64>>,
     /// Velocity extrapolated from the neighbouring soil each step (free-slip walls).
     pub velocity: Vec<SVector<f64, D>>,
+    /// Porosity of the mixture cell a wall particle stands for: 1, or that of the porous soil
+    /// beside it (set by the coupling), so that pore water by a wall sees grains on both sides.
+    pub porosity: Vec<f64>,
     pub id: Vec<u32>,
 }
 
@@ -116,6 +128,7 @@ impl<const D: usize> WallSet<D> {
         self.slip.push(slip);
         self.stress.push(Matrix3::zeros());
         self.velocity.push(SVector::zeros());
+        self.porosity.push(1.0);
     }
 }
 
@@ -123,21 +136,42 @@ fn vec2(p: [f64; 2]) -> SVector<f64, 2> {
     SVector::<f64, 2>::new(p[0], p[1])
 }
 
+/// Lattice cells already claimed, and the porosity of those holding porous soil (where water
+/// bodies lay pore water).
+#[derive(Default)]
+pub struct Claimed {
+    cells: HashSet<(i64, i64)>,
+    porous: HashMap<(i64, i64), f64>,
+}
+
+impl Claimed {
+    /// Claims a cell; false when it was already claimed.
+    fn claim(&mut self, cell: (i64, i64)) -> bool {
+        self.cells.insert(cell)
+    }
+}
+
 /// Lays the soil bodies on the lattice (a cell claimed by an earlier body is skipped) with the
-/// material's density, mass ρ dx² (per unit thickness), zero velocity and stress.
-pub fn build_soil(scene: &Scene) -> (SoilSet<2>, HashSet<(i64, i64)>) {
+/// material's density (the skeleton's (1 − n) ρs for a porous material), mass ρ dx² (per unit
+/// thickness), zero velocity and stress.
+pub fn build_soil(scene: &Scene) -> (SoilSet<2>, Claimed) {
     let dx = scene.spacing();
     let mut soil = SoilSet::<2>::default();
-    let mut taken = HashSet::new();
+    let mut taken = Claimed::default();
     for body in &scene.case.soil {
         let mat = scene
             .material_index(body.material())
             .expect("materials are checked when the scene loads");
         let density = scene.case.material[mat].density();
+        let pores = scene.case.material[mat].pores();
         for (i, j) in LatticePolygon::new(&body.outline(), dx).cells() {
-            if !taken.insert((i, j)) {
+            if !taken.claim((i, j)) {
                 continue;
             }
+            if let Some(p) = pores {
+                taken.porous.insert((i, j), p.porosity);
+            }
+            soil.held_until.push(body.held_until());
             let x = vec2(cell_centre(i, j, dx));
             soil.id.push(soil.position.len() as u32);
             soil.position.push(x);
@@ -153,23 +187,31 @@ pub fn build_soil(scene: &Scene) -> (SoilSet<2>, HashSet<(i64, i64)>) {
     (soil, taken)
 }
 
-/// Lays the water bodies on the lattice (cells already holding soil or earlier water are skipped)
-/// with density ρ0, mass ρ0 dx² (per unit thickness), at rest and at zero pressure.
-pub fn build_water(scene: &Scene, taken: &mut HashSet<(i64, i64)>) -> FluidSet<2> {
+/// Lays the water bodies on the lattice with density ρ0, at rest and at zero pressure: in an
+/// empty cell free water of mass ρ0 dx² (per unit thickness); in a cell of porous soil pore water
+/// of mass n ρ0 dx², co-located with the soil particle (the overlap is saturated soil). Cells of
+/// dry soil and cells of earlier water are skipped.
+pub fn build_water(scene: &Scene, taken: &mut Claimed) -> FluidSet<2> {
     let dx = scene.spacing();
     let rho0 = scene.case.water_material.density;
     let mut water = FluidSet::<2>::default();
+    let mut wet = HashSet::new();
     for body in &scene.case.water {
         for (i, j) in LatticePolygon::new(&body.outline(), dx).cells() {
-            if !taken.insert((i, j)) {
-                continue;
-            }
+            let porosity = match taken.porous.get(&(i, j)).copied() {
+                Some(n) if wet.insert((i, j)) => n,
+                Some(_) => continue,
+                None if taken.claim((i, j)) => 1.0,
+                None => continue,
+            };
             water.id.push(water.position.len() as u32);
             water.position.push(vec2(cell_centre(i, j, dx)));
             water.velocity.push(SVector::zeros());
             water.density.push(rho0);
-            water.mass.push(rho0 * dx * dx);
+            water.mass.push(porosity * rho0 * dx * dx);
             water.pressure.push(0.0);
+            water.porosity.push(porosity);
+            water.drag.push(0.0);
             water.free_surface.push(false);
         }
     }
@@ -178,7 +220,7 @@ pub fn build_water(scene: &Scene, taken: &mut HashSet<(i64, i64)>) -> FluidSet<2
 
 /// Builds the wall particles: boxes on the lattice (cells already holding soil or an earlier
 /// wall are skipped), segments as layers behind the segment.
-pub fn build_walls(scene: &Scene, taken: &mut HashSet<(i64, i64)>) -> WallSet<2> {
+pub fn build_walls(scene: &Scene, taken: &mut Claimed) -> WallSet<2> {
     let dx = scene.spacing();
     let mut walls = WallSet::<2>::default();
     for w in &scene.case.wall {
@@ -200,7 +242,7 @@ pub fn build_walls(scene: &Scene, taken: &mut HashSet<(i64, i64)>) -> WallSet<2>
                     [min[0], max[1]],
                 ];
                 for (i, j) in LatticePolygon::new(&outline, dx).cells() {
-                    if taken.insert((i, j)) {
+                    if taken.claim((i, j)) {
                         let x = vec2(cell_centre(i, j, dx));
                         walls.push(x, n, (face - x).dot(&n), *slip);
                     }

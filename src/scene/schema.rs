@@ -339,7 +339,18 @@ pub enum MaterialSpec {
     /// Elasto-plastic Drucker–Prager soil (Bui et al. 2008).
     DruckerPrager {
         name: String,
-        density: f64,
+        /// Bulk density ρ (kg/m³) of a dry material; a porous material leaves it out (its
+        /// skeleton weighs (1 − n) ρs).
+        #[serde(default)]
+        density: Option<f64>,
+        /// Porosity n, hydraulic conductivity k (m/s) and grain density ρs (kg/m³) of a porous
+        /// material ([`Pores`]); all three or none.
+        #[serde(default)]
+        porosity: Option<f64>,
+        #[serde(default)]
+        hydraulic_conductivity: Option<f64>,
+        #[serde(default)]
+        grain_density: Option<f64>,
         youngs_modulus: f64,
         poisson_ratio: f64,
         cohesion: f64,
@@ -354,7 +365,14 @@ pub enum MaterialSpec {
     /// Linear elastic solid (for verification).
     LinearElastic {
         name: String,
-        density: f64,
+        #[serde(default)]
+        density: Option<f64>,
+        #[serde(default)]
+        porosity: Option<f64>,
+        #[serde(default)]
+        hydraulic_conductivity: Option<f64>,
+        #[serde(default)]
+        grain_density: Option<f64>,
         youngs_modulus: f64,
         poisson_ratio: f64,
     },
@@ -380,13 +398,62 @@ impl MaterialSpec {
         }
     }
 
-    /// The material's density ρ (kg/m³).
+    /// The density of the skeleton in the mixture (kg/m³): the bulk density of a dry material,
+    /// (1 − n) ρs of a porous one (NaN when neither is given; the scene check refuses that).
     pub fn density(&self) -> f64 {
+        match (self.given_density(), self.pores()) {
+            (Some(rho), _) => rho,
+            (None, Some(p)) => (1.0 - p.porosity) * p.grain_density,
+            (None, None) => f64::NAN,
+        }
+    }
+
+    /// The `density` key as given.
+    pub fn given_density(&self) -> Option<f64> {
         match self {
             MaterialSpec::DruckerPrager { density, .. }
             | MaterialSpec::LinearElastic { density, .. } => *density,
         }
     }
+
+    /// The pore keys as given: (porosity, hydraulic_conductivity, grain_density).
+    pub fn pore_keys(&self) -> [Option<f64>; 3] {
+        match self {
+            MaterialSpec::DruckerPrager {
+                porosity,
+                hydraulic_conductivity,
+                grain_density,
+                ..
+            }
+            | MaterialSpec::LinearElastic {
+                porosity,
+                hydraulic_conductivity,
+                grain_density,
+                ..
+            } => [*porosity, *hydraulic_conductivity, *grain_density],
+        }
+    }
+
+    /// The pore constants when all three keys are given.
+    pub fn pores(&self) -> Option<Pores> {
+        match self.pore_keys() {
+            [Some(porosity), Some(hydraulic_conductivity), Some(grain_density)] => Some(Pores {
+                porosity,
+                hydraulic_conductivity,
+                grain_density,
+            }),
+            _ => None,
+        }
+    }
+}
+
+/// The pore constants of a porous material: porosity n, hydraulic conductivity k (m/s, Darcy's
+/// q = −(k/γw)(∇p − ρw g)) and grain density ρs (kg/m³).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pores {
+    pub porosity: f64,
+    pub hydraulic_conductivity: f64,
+    pub grain_density: f64,
 }
 
 /// A soil body: a shape filled with particles of one material. Lattice cells whose centres lie
@@ -398,10 +465,16 @@ pub enum BodySpec {
         material: String,
         min: [f64; 2],
         max: [f64; 2],
+        /// Held in place (kinematically fixed, still giving porosity and drag) until this time
+        /// (s); never held when left out.
+        #[serde(default)]
+        held_until: Option<f64>,
     },
     Polygon {
         material: String,
         vertices: Vec<[f64; 2]>,
+        #[serde(default)]
+        held_until: Option<f64>,
     },
 }
 
@@ -409,6 +482,15 @@ impl BodySpec {
     pub fn material(&self) -> &str {
         match self {
             BodySpec::Rectangle { material, .. } | BodySpec::Polygon { material, .. } => material,
+        }
+    }
+
+    /// Until when the body is held in place (s; 0 when it is never held).
+    pub fn held_until(&self) -> f64 {
+        match self {
+            BodySpec::Rectangle { held_until, .. } | BodySpec::Polygon { held_until, .. } => {
+                held_until.unwrap_or(0.0)
+            }
         }
     }
 

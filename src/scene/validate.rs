@@ -166,21 +166,19 @@ fn check_materials(scene: &Scene) -> Check {
         if mats[..i].iter().any(|o| o.name() == m.name()) {
             return fail(key("name"), format!("`{}` is defined twice", m.name()));
         }
-        let (density, e, nu) = match m {
+        let (e, nu) = match m {
             MaterialSpec::DruckerPrager {
-                density,
                 youngs_modulus,
                 poisson_ratio,
                 ..
             }
             | MaterialSpec::LinearElastic {
-                density,
                 youngs_modulus,
                 poisson_ratio,
                 ..
-            } => (*density, *youngs_modulus, *poisson_ratio),
+            } => (*youngs_modulus, *poisson_ratio),
         };
-        positive(&key("density"), density)?;
+        check_density_and_pores(m, &key)?;
         positive(&key("youngs_modulus"), e)?;
         if !(nu > -1.0 && nu < 0.5) {
             return fail(
@@ -218,6 +216,44 @@ fn check_materials(scene: &Scene) -> Check {
     Ok(())
 }
 
+/// A dry material gives `density`; a porous one gives `porosity` in (0, 1),
+/// `hydraulic_conductivity` > 0 and `grain_density` > 0, all three, and no `density` (its
+/// skeleton weighs (1 − n) ρs).
+fn check_density_and_pores(m: &MaterialSpec, key: &dyn Fn(&str) -> String) -> Check {
+    const NAMES: [&str; 3] = ["porosity", "hydraulic_conductivity", "grain_density"];
+    let given = m.pore_keys();
+    let count = given.iter().flatten().count();
+    if count == 0 {
+        return match m.given_density() {
+            Some(rho) => positive(&key("density"), rho),
+            None => fail(
+                key("density"),
+                "is missing (a porous material gives porosity, hydraulic_conductivity and \
+                 grain_density instead)",
+            ),
+        };
+    }
+    if let Some(k) = (0..3).find(|&k| given[k].is_none()) {
+        return fail(
+            key(NAMES[k]),
+            "is missing: a porous material needs porosity, hydraulic_conductivity and \
+             grain_density",
+        );
+    }
+    if m.given_density().is_some() {
+        return fail(
+            key("density"),
+            "must be left out of a porous material: its skeleton weighs (1 − n) ρs",
+        );
+    }
+    let n = given[0].expect("checked above");
+    if !(n > 0.0 && n < 1.0) {
+        return fail(key("porosity"), format!("must lie in (0, 1), got {n}"));
+    }
+    positive(&key("hydraulic_conductivity"), given[1].expect("checked"))?;
+    positive(&key("grain_density"), given[2].expect("checked"))
+}
+
 fn check_bodies(scene: &Scene) -> Check {
     let dx = scene.spacing();
     for (i, b) in scene.case.soil.iter().enumerate() {
@@ -252,6 +288,34 @@ fn check_bodies(scene: &Scene) -> Check {
                 format!("holds no lattice cell centre at spacing {dx} m"),
             );
         }
+        check_held(scene, b, &key)?;
+    }
+    Ok(())
+}
+
+/// `held_until` is a time ≥ 0; a body of porous soil in a case with water is held for the whole
+/// run (the skeleton's response to the pore water is not built yet: `coupling`).
+fn check_held(scene: &Scene, b: &BodySpec, key: &dyn Fn(&str) -> String) -> Check {
+    let held = b.held_until();
+    if !(held.is_finite() && held >= 0.0) {
+        return fail(
+            key("held_until"),
+            format!("must be a time ≥ 0 s, got {held}"),
+        );
+    }
+    let porous = scene
+        .material_index(b.material())
+        .is_some_and(|m| scene.case.material[m].pores().is_some());
+    let end = scene.case.time.end;
+    if porous && !scene.case.water.is_empty() && held < end {
+        return fail(
+            key("held_until"),
+            format!(
+                "a porous soil body in a case with water must be held for the whole run \
+                 (held_until ≥ time.end = {end} s): the skeleton's response to the pore water \
+                 is not built yet"
+            ),
+        );
     }
     Ok(())
 }

@@ -69,15 +69,14 @@ impl MaterialModel {
             cohesion: 0.0,
             yield_criterion: None,
         };
+        let density = spec.density();
         match spec {
             MaterialSpec::LinearElastic {
-                density,
                 youngs_modulus,
                 poisson_ratio,
                 ..
-            } => elastic(*density, *youngs_modulus, *poisson_ratio),
+            } => elastic(density, *youngs_modulus, *poisson_ratio),
             MaterialSpec::DruckerPrager {
-                density,
                 youngs_modulus,
                 poisson_ratio,
                 cohesion,
@@ -94,7 +93,7 @@ impl MaterialModel {
                     *dilatancy_angle,
                     *yield_match,
                 )),
-                ..elastic(*density, *youngs_modulus, *poisson_ratio)
+                ..elastic(density, *youngs_modulus, *poisson_ratio)
             },
         }
     }

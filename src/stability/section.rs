@@ -34,7 +34,6 @@ pub fn section_of(scene: &Scene) -> Result<SlopeSection, StabilityError> {
     }
     let spec = &case.material[scene.material_index(material).expect("checked at load")];
     let MaterialSpec::DruckerPrager {
-        density,
         cohesion,
         friction_angle,
         ..
@@ -117,6 +116,6 @@ pub fn section_of(scene: &Scene) -> Result<SlopeSection, StabilityError> {
         base,
         *cohesion,
         *friction_angle,
-        density * g,
+        spec.density() * g,
     ))
 }

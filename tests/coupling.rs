@@ -1,0 +1,169 @@
+//! Pore water in soil held in place (the coupling's first stage): seeding and mass, the
+//! hydrostatic pore pressure at two conductivities 1000× apart, Darcy's law through a held
+//! column at two conductivities, and the stages a scene builds.
+//!
+//! What a broken piece does to these checks (measured while building them): the walls'
+//! push-back acting on pore water puts the held layer's pore pressure 0.04 γw D off after one
+//! step; the PPE's density term not weighted by 1/(1 + β) leaves it 0.09 γw D off at
+//! k = 1e-6 m/s; the divergence taking the free water's flux at full weight into a pore row makes
+//! the k = 1e-6 layer blow up within four steps. A wrong drag coefficient moves the Darcy
+//! discharge off k i one for one.
+
+mod common;
+
+use geosph::integrate::Simulation;
+
+/// Runs `sim` to `t_end`; false when the run stopped itself.
+fn run_to(sim: &mut Simulation, t_end: f64) -> bool {
+    while sim.time < t_end - 1e-9 {
+        if sim.step(t_end).is_err() {
+            return false;
+        }
+    }
+    true
+}
+
+const GAMMA_W: f64 = 1000.0 * 9.81;
+
+#[test]
+fn pore_water_is_laid_in_the_sand_with_the_saturated_mass() {
+    let sim = Simulation::new(common::shipped("submerged_layer", &[])).unwrap();
+    // sand 0.4 m × 0.2 m (n = 0.4, ρs = 2650), free water 0.4 m × 0.2 m above it
+    let rho_sat = 0.6 * 2650.0 + 0.4 * 1000.0;
+    let expected = rho_sat * 0.08 + 1000.0 * 0.08;
+    let total: f64 = sim.soil.mass.iter().chain(&sim.water.mass).sum();
+    assert!(
+        (total / expected - 1.0).abs() < 0.005,
+        "mass {total} kg/m against {expected}"
+    );
+    // every sand particle has its pore water on the same spot
+    let pore = sim.water.porosity.iter().filter(|&&n| n < 1.0).count();
+    assert_eq!(pore, sim.soil.len());
+    assert_eq!(sim.water.len(), 2 * sim.soil.len());
+}
+
+/// The held submerged layer at conductivity `k` after 0.5 s: the largest |p − γw d| below the
+/// top three layers over γw D, the largest speed, the largest |ρ/ρ0 − 1| (the volume fractions'
+/// sum less 1) of the pore water, the smallest stable step, and whether every particle stayed.
+fn submerged_layer(k: f64) -> (f64, f64, f64, f64, bool) {
+    let set = format!("material.0.hydraulic_conductivity={k}");
+    let mut sim = Simulation::new(common::shipped("submerged_layer", &[&set])).unwrap();
+    let n0 = sim.water.len();
+    let ran = run_to(&mut sim, 0.5);
+    let w = &sim.water;
+    let top = w.position.iter().map(|x| x.y).fold(f64::MIN, f64::max);
+    let dx = sim.spacing();
+    let worst = (w.position.iter().zip(&w.pressure))
+        .filter(|(x, _)| x.y < top - 2.5 * dx)
+        .map(|(x, p)| (p - GAMMA_W * (top - x.y)).abs())
+        .fold(0.0, f64::max);
+    let fractions = (w.density.iter().zip(&w.porosity))
+        .filter(|(_, &n)| n < 1.0)
+        .map(|(rho, _)| (rho / 1000.0 - 1.0).abs())
+        .fold(0.0, f64::max);
+    let speed = common::max_speed(&w.velocity);
+    let p_err = worst / (GAMMA_W * 0.4);
+    println!(
+        "submerged layer k = {k}: |p − γw d| ≤ {p_err:.4} γw D, speed ≤ {speed:.2e} m/s, \
+         volume fractions within {fractions:.1e}, dt_min {:.3e} s",
+        sim.dt_min
+    );
+    (p_err, speed, fractions, sim.dt_min, ran && w.len() == n0)
+}
+
+#[test]
+fn held_submerged_layer_keeps_hydrostatic_pore_pressure_whatever_the_conductivity() {
+    let mut steps = Vec::new();
+    for k in [1e-3, 1e-6] {
+        let (p_err, speed, fractions, dt, kept) = submerged_layer(k);
+        assert!(kept, "k = {k}: water lost or the run stopped");
+        assert!(p_err < 0.03, "k = {k}: pore pressure {p_err} γw D off");
+        // at rest: below 1% of √(g D)
+        assert!(
+            speed < 0.01 * (9.81f64 * 0.4).sqrt(),
+            "k = {k}: speed {speed}"
+        );
+        assert!(
+            fractions < 0.01,
+            "k = {k}: volume fractions off by {fractions}"
+        );
+        steps.push(dt);
+    }
+    // the drag is implicit: the step does not depend on k
+    assert!((steps[1] / steps[0] - 1.0).abs() < 0.1, "steps {steps:?}");
+}
+
+/// The Darcy column at conductivity `k` after 0.1 s (40 drag relaxation times k/(n g) at
+/// k = 1e-2): the discharge q (m/s, downwards) through a window 0.1 m wide (more than 2h) and
+/// 0.16 m tall in the middle of the sand (mean of n v over its pore water; the window keeps 2h
+/// from the walls, whose hydrostatic mirror slows the seepage beside them), the hydraulic
+/// gradient i = 1 + (dp/dz)/γw from a least-squares line through the window's pore pressures,
+/// and Δh/L from the water level (L = 0.4 m of sand, Δh from the surface to its open base).
+fn darcy_column(k: f64) -> (f64, f64, f64) {
+    let set = format!("material.0.hydraulic_conductivity={k}");
+    let mut sim = Simulation::new(common::shipped("darcy_column", &[&set])).unwrap();
+    assert!(run_to(&mut sim, 0.1), "the Darcy column stopped itself");
+    let w = &sim.water;
+    let window = |i: usize| {
+        let x = &w.position[i];
+        x.x > 0.05 && x.x < 0.15 && x.y > 0.42 && x.y < 0.58
+    };
+    let inside: Vec<usize> = (0..w.len()).filter(|&i| window(i)).collect();
+    let count = inside.len() as f64;
+    let q = -inside
+        .iter()
+        .map(|&i| w.porosity[i] * w.velocity[i].y)
+        .sum::<f64>()
+        / count;
+    let mean_y = inside.iter().map(|&i| w.position[i].y).sum::<f64>() / count;
+    let mean_p = inside.iter().map(|&i| w.pressure[i]).sum::<f64>() / count;
+    let (sxy, sxx) = inside.iter().fold((0.0, 0.0), |(a, b), &i| {
+        let dy = w.position[i].y - mean_y;
+        (a + dy * (w.pressure[i] - mean_p), b + dy * dy)
+    });
+    let gradient = 1.0 + sxy / sxx / GAMMA_W;
+    // the surface is half a spacing above the top particle of the ponded water
+    let top = w.position.iter().map(|x| x.y).fold(f64::MIN, f64::max);
+    let head_ratio = (top + 0.5 * sim.spacing() - 0.3) / 0.4;
+    println!(
+        "Darcy column k = {k}: q = {q:.4e} m/s, k i = {:.4e} (i = {gradient:.4}), \
+         k Δh/L = {:.4e}",
+        k * gradient,
+        k * head_ratio
+    );
+    (q, gradient, head_ratio)
+}
+
+#[test]
+fn darcy_discharge_through_held_sand_is_k_times_the_gradient() {
+    for k in [1e-2, 1e-3] {
+        let (q, i, head_ratio) = darcy_column(k);
+        assert!(
+            (q / (k * i) - 1.0).abs() < 0.03,
+            "k = {k}: q {q} vs k i {}",
+            k * i
+        );
+        assert!(
+            (q / (k * head_ratio) - 1.0).abs() < 0.05,
+            "k = {k}: q {q} vs k Δh/L {}",
+            k * head_ratio
+        );
+    }
+}
+
+#[test]
+fn a_scene_builds_the_coupling_only_with_water_in_porous_soil() {
+    let dry = Simulation::new(common::shipped("bui2008_collapse", &[])).unwrap();
+    assert!(dry.coupling.is_none() && dry.fluid_stage.is_none());
+    let water = Simulation::new(common::shipped("hydrostatic_tank", &[])).unwrap();
+    assert!(water.coupling.is_none() && water.soil_stage.is_none());
+    let saturated = Simulation::new(common::shipped("submerged_layer", &[])).unwrap();
+    assert!(saturated.coupling.is_some() && saturated.fluid_stage.is_some());
+    // wall particles beside the sand carry its porosity, the others 1
+    let walls = &saturated.walls;
+    let beside = (0..walls.len())
+        .filter(|&b| walls.porosity[b] < 1.0)
+        .count();
+    assert!(beside > 0 && beside < walls.len());
+    assert!(walls.porosity.iter().all(|&n| n == 1.0 || n == 0.4));
+}
