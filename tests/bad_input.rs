@@ -192,6 +192,54 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
             "`probe.0.field`: unknown variant `stress_yx`",
         ),
         (
+            "missing_density",
+            replace("density = 2000.0\n", ""),
+            "`material.0.density`: is missing",
+        ),
+        (
+            "porosity_out_of_range",
+            replace(
+                "density = 2000.0",
+                "porosity = 1.2\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
+            ),
+            "`material.0.porosity`: must lie in (0, 1)",
+        ),
+        (
+            "conductivity_not_positive",
+            replace(
+                "density = 2000.0",
+                "porosity = 0.4\nhydraulic_conductivity = 0.0\ngrain_density = 2650.0",
+            ),
+            "`material.0.hydraulic_conductivity`: must be a positive number",
+        ),
+        (
+            "pores_incomplete",
+            replace("density = 2000.0", "porosity = 0.4"),
+            "`material.0.hydraulic_conductivity`: is missing",
+        ),
+        (
+            "density_with_pores",
+            replace(
+                "density = 2000.0",
+                "density = 2000.0\nporosity = 0.4\nhydraulic_conductivity = 1e-4\n\
+                 grain_density = 2650.0",
+            ),
+            "`material.0.density`: must be left out of a porous material",
+        ),
+        (
+            // the moving skeleton's coupling is not built: porous soil under water is held
+            "porous_soil_not_held",
+            replace(
+                "density = 2000.0",
+                "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
+            )
+            .replace(
+                "[[wall]]",
+                "[[water]]\nshape = \"rectangle\"\nmin = [0.0, 0.0]\nmax = [0.5, 0.6]\n[[wall]]",
+            ),
+            "`soil.0.held_until`: a porous soil body in a case with water must be held",
+        ),
+        (
             "syntax_line_column",
             replace("cohesion = 0.0", "cohesion = 0.0 kPa"),
             "syntax_line_column.toml:13:12: not valid TOML",

@@ -51,7 +51,10 @@ fn integrate(
     // E = 2G(1 + ν) with ν = 0.25
     let material = MaterialModel::from_spec(&MaterialSpec::LinearElastic {
         name: "elastic".into(),
-        density: 2000.0,
+        density: Some(2000.0),
+        porosity: None,
+        hydraulic_conductivity: None,
+        grain_density: None,
         youngs_modulus: 2.0 * G * 1.25,
         poisson_ratio: 0.25,
     });

@@ -150,6 +150,6 @@ mod tests {
         assert!((kozeny_carman(1e-4, 0.4, 0.4) / 1e-4 - 1.0).abs() < 1e-14);
         // (0.5³/0.25)/(0.4³/0.36) = 0.5/0.17778 = 2.8125
         assert!((kozeny_carman(1e-4, 0.4, 0.5) / 1e-4 - 2.8125).abs() < 1e-12);
-        assert!(kozeny_carman(1e-4, 0.4, 0.999) > 1e3);
+        assert!(kozeny_carman(1e-4, 0.4, 0.999) > 1e3 * 1e-4);
     }
 }

@@ -86,7 +86,8 @@ pub fn write_soil(path: &Path, soil: &SoilSet<2>) -> Result<(), OutputError> {
     write_vtu(path, "soil", piece)
 }
 
-/// Writes the water set: velocity, pressure, density, free_surface (0/1), id.
+/// Writes the water set: velocity, pressure, density, free_surface (0/1), porosity (1 in free
+/// water), darcy_flux (n v: the discharge through the soil; the velocity in free water), id.
 pub fn write_water(path: &Path, water: &FluidSet<2>) -> Result<(), OutputError> {
     let n = water.len();
     let piece = UnstructuredGridPiece {
@@ -97,6 +98,11 @@ pub fn write_water(path: &Path, water: &FluidSet<2>) -> Result<(), OutputError> 
                 vector("velocity", water.velocity.iter().map(|v| [v.x, v.y])),
                 scalar("pressure", water.pressure.clone()),
                 scalar("density", water.density.clone()),
+                scalar("porosity", water.porosity.clone()),
+                vector(
+                    "darcy_flux",
+                    (water.velocity.iter().zip(&water.porosity)).map(|(v, n)| [n * v.x, n * v.y]),
+                ),
                 Attribute::scalars("free_surface", 1).with_data(
                     water
                         .free_surface

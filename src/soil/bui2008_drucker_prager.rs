@@ -109,7 +109,10 @@ mod tests {
     fn soil(c: f64, phi: f64, matching: YieldMatch) -> MaterialModel {
         MaterialModel::from_spec(&MaterialSpec::DruckerPrager {
             name: "s".into(),
-            density: 2000.0,
+            density: Some(2000.0),
+            porosity: None,
+            hydraulic_conductivity: None,
+            grain_density: None,
             youngs_modulus: 10e6,
             poisson_ratio: 0.3,
             cohesion: c,
