@@ -21,11 +21,13 @@
 //!    contact ([`walls`]);
 //! 4. the pressure Poisson equation ∇·(∇p/ρ0) = s_i, s_i = ∇·v*_i/Δt (+ γ (ρ0 − ρ_i)/(ρ0 Δt²),
 //!    see [`crate::scene::PpeSource`]), with the SPH divergence
-//!    ∇·v*_i = Σ_j V_j (v*_j − v*_i)·∇_i W_ij, assembled in the volume form A = −V_i L_ij
-//!    (unknowns in the cell grid's order), with the walls' push-back on the diagonal ([`walls`]), and solved by
+//!    ∇·v*_i = Σ_j V_j (v*_j − v*_i)·∇_i W_ij, written for p − ρ0 g·x and with the mobility of
+//!    water in soil ([`seepage`]: in free water the same equation), assembled in the volume form
+//!    A = −V_i L_ij (unknowns in the cell grid's order), with the walls' push-back on the
+//!    diagonal ([`walls`]), and solved by
 //!    CG preconditioned by IC(0) or MIC(0), warm-started from the last pressure (or Jacobi-CG,
 //!    or faer's Cholesky);
-//! 5. corrector v^{n+1} = v* − Δt ∇p/ρ0 with ∇p_i = L_i Σ_j V_j (p_j − p_i) ∇_i W_ij (the
+//! 5. corrector v^{n+1} = (v* − Δt ∇p/ρ0)/(1 + β) (β the drag number in soil, 0 in free water) with ∇p_i = L_i Σ_j V_j (p_j − p_i) ∇_i W_ij (the
 //!    difference form, with the kernel-gradient correction L_i of Bonet & Lok 1999, Comput.
 //!    Methods Appl. Mech. Eng. 180:97, so a truncated kernel at the surface reads a linear field
 //!    exactly), plus the walls' push-back ([`walls`]);
@@ -40,14 +42,15 @@
 //! with `pressure_gradient` and `shift`); they share the step's data through `StepData`.
 //!
 //! Walls (the soil's `WallSet`, volume dx², mass ρ0 dx²) are a Neumann condition for the
-//! pressure, ∂p/∂n = ρ0 g·n for walls at rest: they are not unknowns of the PPE. A wall
-//! neighbour b of water row i enters the Laplacian with the hydrostatic mirror of p_i,
-//! p_b = p_i − ρ0 g·x_ib, so its pair term w_ib(−F_ib)(p_i − p_b) = w_ib(−F_ib) ρ0 g·x_ib is
-//! known and moves to the right-hand side (the gravity flux through the wall). The matrix is the
-//! water's own weighted graph Laplacian (symmetric, an M-matrix), and the linear hydrostatic
-//! field is an exact discrete solution on any truncated support. In the divergence a wall
-//! particle moves as water at rest would after the predictor, v*_b = g Δt, so water moving into
-//! a wall is compressed and its pressure rises: the Neumann wall lets no pressure flux out of
+//! pressure, ∂p/∂n = ρ0 g·n for walls at rest: they are not unknowns of the PPE. Every pair term
+//! is measured from the hydrostatic difference, w_ij(−F_ij)[(p_i − p_j) − ρ0 g·x_ij], so that the
+//! hydrostatic part moves to the right-hand side, and a wall neighbour b, the hydrostatic mirror
+//! p_b = p_i − ρ0 g·x_ib, drops out. The matrix is the water's own weighted graph Laplacian
+//! (symmetric, an M-matrix), and a linear hydrostatic field under a level surface is an exact
+//! discrete solution on any truncated support, also where the mobility jumps at a soil face. In
+//! the divergence a wall particle moves as water at rest would after the predictor (the flux
+//! beyond the hydrostatic one is 0 there), so water moving into a wall is compressed and its
+//! pressure rises: the Neumann wall lets no pressure flux out of
 //! the water, so that rise pushes the water away from the wall through the water–water pressure
 //! gradient. The corrector uses the same mirror pressure for wall neighbours (consistent with the
 //! PPE; with the kernel-gradient correction it reads the hydrostatic gradient exactly next to a
@@ -864,8 +867,9 @@ impl FluidStage {
                 }
                 let mut s = div / dt;
                 if gamma > 0.0 {
-                    // relaxed at the pressure it takes in free water (see `seepage`)
-                    let relaxation = gamma * step.relief[i];
+                    // in soil weighted by n_i/(1 + β_i) = ρ0 M_i/Δt, so that a volume error
+                    // asks for the pressure it would in free water (see `seepage`)
+                    let relaxation = gamma * rho0 * step.mobility[i];
                     s += relaxation * (rho0 - density[i]) / (rho0 * dt * relaxation_dt);
                 }
                 -vol[i] * s - hydrostatic

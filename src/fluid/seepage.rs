@@ -26,6 +26,15 @@
 //! flux continuous in a layered medium).
 //!
 //! Steady, this is Darcy's law n v = −(k/γw)(∇p − ρw g) (β v = Δt (g − ∇p/ρw)).
+//!
+//! Two choices keep pore water at rest where the mobility is small (each measured on a held
+//! submerged layer, `tests/coupling.rs`): in row i's divergence a neighbour's flux is taken with
+//! the pair's mobility, (M_ij u_j − M_i u_i)·∇W_ij with u = ρw (v* − g Δt), so that free water
+//! moving against a soil face of k = 1e-6 m/s is stopped by pressure in the free water instead
+//! of being pushed into the soil (with J*_j at full weight that layer blew up within four
+//! steps); and the PPE's density term is weighted by ρw M_i/Δt = n_i/(1 + β_i), so that a volume
+//! error of the pore water asks for the pressure it would in free water (unweighted, an error of
+//! 1e-5 at k = 1e-6 m/s asked for ~800 Pa). In free water both are the usual terms.
 
 use crate::particles::FluidSet;
 

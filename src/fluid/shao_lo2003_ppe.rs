@@ -24,7 +24,7 @@
 //! Σ_j w_ij (−F_ij) (p_i − p_j) = −V_i s_i,     w_ij = V_i V_j 2 c_ij,
 //! ```
 //!
-//! with c_ij the pair-mean porosity over ρ_w (1/ρ0 in free water, where it is the mass form
+//! with c_ij the pair's mobility over Δt (`fluid::seepage`; 1/ρ0 in free water, where it is the mass form
 //! divided by ρ0): it stays symmetric when porosity varies from pair to pair, which is what pore
 //! water needs.
 //!

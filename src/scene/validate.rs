@@ -307,6 +307,13 @@ fn check_held(scene: &Scene, b: &BodySpec, key: &dyn Fn(&str) -> String) -> Chec
         .material_index(b.material())
         .is_some_and(|m| scene.case.material[m].pores().is_some());
     let end = scene.case.time.end;
+    let g = &scene.case.physics.gravity;
+    if porous && !scene.case.water.is_empty() && g.iter().all(|&c| c == 0.0) {
+        return fail(
+            "physics.gravity",
+            "must not be zero with water in porous soil: the drag n² γw/k needs γw = ρw |g|",
+        );
+    }
     if porous && !scene.case.water.is_empty() && held < end {
         return fail(
             key("held_until"),
