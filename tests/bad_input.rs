@@ -227,8 +227,8 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
             "`material.0.density`: must be left out of a porous material",
         ),
         (
-            // the moving skeleton's coupling is not built: porous soil under water is held
-            "porous_soil_not_held",
+            // saturated soil starts drained: from its buoyant geostatic stress
+            "porous_soil_not_geostatic",
             replace(
                 "density = 2000.0",
                 "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
@@ -237,7 +237,21 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
                 "[[wall]]",
                 "[[water]]\nshape = \"rectangle\"\nmin = [0.0, 0.0]\nmax = [0.5, 0.6]\n[[wall]]",
             ),
-            "`soil.0.held_until`: a porous soil body in a case with water must be held",
+            "`initial_stress.kind`: must be \"geostatic\" for porous soil under water",
+        ),
+        (
+            // no-slip walls beside saturated soil that may move are not supported yet
+            "no_slip_beside_saturated_soil",
+            replace(
+                "density = 2000.0",
+                "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
+            )
+            .replace(
+                "[[wall]]",
+                "[initial_stress]\nkind = \"geostatic\"\n[[water]]\nshape = \"rectangle\"\n\
+                 min = [0.0, 0.0]\nmax = [0.5, 0.6]\n[[wall]]",
+            ),
+            "`wall`: the no-slip wall at",
         ),
         (
             "syntax_line_column",

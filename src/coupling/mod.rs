@@ -20,14 +20,23 @@
 //!   falling to 0 as n_i → 1 across a face, and small in dilute soil (the constant n² γw/k0 would
 //!   over-resist there).
 //!
-//! The soil is held in place for now (`held_until` covers the run, checked when the scene
-//! loads): the skeleton's response to the pore pressure and the drag's reaction on the soil are
-//! the next stage of the coupling.
+//! - The skeleton at each water particle: the solid density (1 − n_i) ρs (ρs the kernel-weighted
+//!   mean over the porous soil around it; infinite where any of it is held in place) and the
+//!   soil's predicted velocity v_s* (kernel-weighted mean).
+//!
+//! The projection ([`crate::fluid::seepage`]) then gives, with the pressure, the water's velocity
+//! and the skeleton's velocity at every water particle; the skeleton's correction there,
+//! v_s − v_s*, is carried back to each soil particle as the kernel-weighted mean over the water
+//! around it ([`Coupling::correct_soil`]). So the soil feels the pore pressure −(1 − n) ∇p (its
+//! buoyancy) and the drag, implicitly, while its own momentum carries the effective stress σ'
+//! alone.
 
+use crate::fluid::seepage::Skeleton;
 use crate::kernel::Kernel;
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::particles::{FluidSet, SoilSet, WallSet};
-use crate::scene::{Pores, Scene};
+use crate::scene::{Pores, Scene, Slip};
+use nalgebra::Vector2;
 use rayon::prelude::*;
 
 /// Smallest porosity a water particle may see (a water particle pushed onto a grain-dense spot
@@ -45,6 +54,10 @@ pub struct Coupling {
     pores: Vec<Option<Pores>>,
     /// γw = ρw |g| (N/m³).
     unit_weight: f64,
+    /// What the soil gives the water this step.
+    pub skeleton: Skeleton,
+    /// The water around each soil particle at the last update, with the kernel values.
+    water_of_soil: Vec<Vec<(u32, f64)>>,
     /// Wall-clock seconds spent here.
     pub seconds: f64,
 }
@@ -83,13 +96,22 @@ impl Coupling {
             cell: dx * dx,
             pores,
             unit_weight: scene.case.water_material.density * (g[0] * g[0] + g[1] * g[1]).sqrt(),
+            skeleton: Skeleton::default(),
+            water_of_soil: Vec::new(),
             seconds: 0.0,
         })
     }
 
-    /// Sets every water particle's porosity and drag coefficient from the porous soil (and the
-    /// walls' solid fraction) at their current positions.
-    pub fn update(&mut self, water: &mut FluidSet<2>, soil: &SoilSet<2>, walls: &WallSet<2>) {
+    /// Sets every water particle's porosity and the skeleton around it ([`Skeleton`]) from the
+    /// porous soil (and the walls' solid fraction) at their current positions; the soil's
+    /// velocities are its predicted ones, at `time`.
+    pub fn update(
+        &mut self,
+        water: &mut FluidSet<2>,
+        soil: &SoilSet<2>,
+        walls: &WallSet<2>,
+        time: f64,
+    ) {
         let t0 = std::time::Instant::now();
         let radius = self.kernel.support();
         let soil_grid = CellGrid::new(&soil.position, radius);
@@ -99,40 +121,147 @@ impl Coupling {
         let by_wall =
             NeighbourList::build(&water.position, &wall_grid, &walls.position, radius, false);
         let this = &*self;
-        let (porosity, drag): (Vec<f64>, Vec<f64>) = (0..water.len())
+        let at_water: Vec<(f64, f64, f64, Vector2<f64>)> = (0..water.len())
             .into_par_iter()
             .map(|i| {
-                let x = &water.position[i];
-                let (mut solid, mut weight, mut k0, mut n0) = (0.0, 0.0, 0.0, 0.0);
-                for &s in by_soil.of(i) {
-                    let s = s as usize;
-                    let Some(p) = this.pores[soil.material[s] as usize] else {
-                        continue;
-                    };
-                    let w = this.kernel.w((x - soil.position[s]).norm());
-                    solid += soil.mass[s] / p.grain_density * w;
-                    weight += w;
-                    k0 += w * p.hydraulic_conductivity;
-                    n0 += w * p.porosity;
-                }
-                for &b in by_wall.of(i) {
-                    let b = b as usize;
-                    let wall_solid = (1.0 - walls.porosity[b]) * this.cell;
-                    solid += wall_solid * this.kernel.w((x - walls.position[b]).norm());
-                }
-                let n = (1.0 - solid / this.full_support).clamp(MIN_POROSITY, 1.0);
-                let drag = if weight > 0.0 && n < 1.0 {
-                    this.unit_weight * n * n / kozeny_carman(k0 / weight, n0 / weight, n)
-                } else {
-                    0.0
-                };
-                (n, drag)
+                this.skeleton_at(
+                    &water.position[i],
+                    by_soil.of(i),
+                    by_wall.of(i),
+                    soil,
+                    walls,
+                    time,
+                )
             })
-            .unzip();
-        water.porosity = porosity;
-        water.drag = drag;
+            .collect();
+        water.porosity = at_water.iter().map(|a| a.0).collect();
+        self.skeleton = Skeleton {
+            drag: at_water.iter().map(|a| a.1).collect(),
+            solid_density: at_water.iter().map(|a| a.2).collect(),
+            velocity: at_water.iter().map(|a| a.3).collect(),
+        };
+        let water_grid = CellGrid::new(&water.position, radius);
+        let by_water =
+            NeighbourList::build(&soil.position, &water_grid, &water.position, radius, false);
+        let kernel = &self.kernel;
+        self.water_of_soil = (0..soil.len())
+            .into_par_iter()
+            .map(|s| {
+                (by_water.of(s).iter())
+                    .map(|&i| {
+                        (
+                            i,
+                            kernel.w((soil.position[s] - water.position[i as usize]).norm()),
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
         self.seconds += t0.elapsed().as_secs_f64();
     }
+
+    /// Porosity, drag coefficient, solid density and the soil's velocity at a water particle at
+    /// `x` with soil neighbours `near_soil` and wall neighbours `near_walls`.
+    fn skeleton_at(
+        &self,
+        x: &Vector2<f64>,
+        near_soil: &[u32],
+        near_walls: &[u32],
+        soil: &SoilSet<2>,
+        walls: &WallSet<2>,
+        time: f64,
+    ) -> (f64, f64, f64, Vector2<f64>) {
+        let (mut solid, mut weight, mut k0, mut n0, mut rho_s) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut velocity, mut held) = (Vector2::zeros(), false);
+        for &s in near_soil {
+            let s = s as usize;
+            let Some(p) = self.pores[soil.material[s] as usize] else {
+                continue;
+            };
+            let w = self.kernel.w((x - soil.position[s]).norm());
+            solid += soil.mass[s] / p.grain_density * w;
+            weight += w;
+            k0 += w * p.hydraulic_conductivity;
+            n0 += w * p.porosity;
+            rho_s += w * p.grain_density;
+            velocity += soil.velocity[s] * w;
+            held |= w > 0.0 && soil.held_until[s] > time;
+        }
+        for &b in near_walls {
+            let b = b as usize;
+            let wall_solid = (1.0 - walls.porosity[b]) * self.cell;
+            solid += wall_solid * self.kernel.w((x - walls.position[b]).norm());
+        }
+        let n = (1.0 - solid / self.full_support).clamp(MIN_POROSITY, 1.0);
+        if weight == 0.0 || n == 1.0 {
+            return (n, 0.0, 0.0, Vector2::zeros());
+        }
+        let drag = self.unit_weight * n * n / kozeny_carman(k0 / weight, n0 / weight, n);
+        if held {
+            return (n, drag, f64::INFINITY, Vector2::zeros());
+        }
+        (n, drag, (1.0 - n) * rho_s / weight, velocity / weight)
+    }
+
+    /// Carries the projection's correction of the skeleton's velocity at the water particles
+    /// (`skeleton_velocity` after − [`Skeleton::velocity`] before) to every porous soil particle
+    /// not held at `time`: the kernel-weighted mean over the water around it.
+    pub fn correct_soil(
+        &mut self,
+        soil: &mut SoilSet<2>,
+        skeleton_velocity: &[Vector2<f64>],
+        time: f64,
+    ) {
+        let t0 = std::time::Instant::now();
+        let before = &self.skeleton.velocity;
+        for (s, near) in self.water_of_soil.iter().enumerate() {
+            let porous = self.pores[soil.material[s] as usize].is_some();
+            if !porous || soil.held_until[s] > time {
+                continue;
+            }
+            let (mut sum, mut weight) = (Vector2::zeros(), 0.0);
+            for &(i, w) in near {
+                let i = i as usize;
+                sum += (skeleton_velocity[i] - before[i]) * w;
+                weight += w;
+            }
+            if weight > 0.0 {
+                soil.velocity[s] += sum / weight;
+            }
+        }
+        self.seconds += t0.elapsed().as_secs_f64();
+    }
+}
+
+/// A no-slip wall particle within the support of saturated soil that is not held for the whole
+/// run (`end`), if there is one: such a wall is refused for now. The drag carries the pore
+/// water's tangential motion into the soil beside the wall, and the soil's no-slip condition
+/// then feeds a growing shear oscillation there (measured on the submerged layer with no-slip
+/// walls: the effective stress 2.2 γ' H off after 0.2 s, 0.06 with free-slip walls).
+pub fn no_slip_wall_beside_moving_saturated_soil(
+    soil: &SoilSet<2>,
+    walls: &WallSet<2>,
+    kernel: &Kernel<2>,
+    end: f64,
+) -> Option<Vector2<f64>> {
+    let moving: Vec<Vector2<f64>> = (0..soil.len())
+        .filter(|&s| soil.saturated[s] && soil.held_until[s] < end)
+        .map(|s| soil.position[s])
+        .collect();
+    if moving.is_empty() {
+        return None;
+    }
+    let grid = CellGrid::new(&moving, kernel.support());
+    (0..walls.len())
+        .filter(|&b| walls.slip[b] == Slip::NoSlip)
+        .find(|&b| {
+            let mut near = false;
+            grid.for_each_within(&moving, &walls.position[b], kernel.support(), |_| {
+                near = true
+            });
+            near
+        })
+        .map(|b| walls.position[b])
 }
 
 /// k(n) = k0 [n³/(1 − n)²] / [n0³/(1 − n0)²] (Kozeny–Carman), for n < 1.

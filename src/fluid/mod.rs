@@ -221,6 +221,9 @@ pub struct FluidStage {
     pub wall_guard_hits: u64,
     /// What the position-based density constraint did over the run.
     pub correction: CorrectionStats,
+    /// The skeleton's velocity at every water particle after the last projection ([`seepage`];
+    /// 0 in free water and where the soil is held).
+    pub skeleton_velocity: Vec<Vector2<f64>>,
 }
 
 /// Kernel quantities of one water–node neighbour pair (i, j), computed once per step and read
@@ -470,12 +473,12 @@ struct StepData<'a> {
     near_surface: Vec<bool>,
     /// Who takes the walls' push-back (when its pressure is positive), see [`walls`].
     pushed_back: Vec<bool>,
-    /// Every water particle's 1/(1 + β_i), β_i = B_i Δt/(n_i ρ0) its drag number
-    /// ([`seepage`]; 1 in free water).
-    relief: Vec<f64>,
-    /// Every water particle's mobility over Δt, M_i/Δt = n_i/(ρ0 (1 + β_i)) ([`seepage`];
-    /// 1/ρ0 in free water).
+    /// Every water particle's response to the pressure with the drag and the skeleton
+    /// ([`seepage`]), and its mobility over Δt M_i/Δt (1/ρ0 in free water).
+    response: Vec<seepage::Response>,
     mobility: Vec<f64>,
+    /// The skeleton's predicted velocity at every water particle (0 in free water).
+    skeleton_velocity: Vec<Vector2<f64>>,
     g: Vector2<f64>,
     dt: f64,
 }
@@ -552,6 +555,7 @@ impl FluidStage {
             density_error: density_error::DensityErrorStats::default(),
             wall_guard_hits: 0,
             correction: CorrectionStats::default(),
+            skeleton_velocity: Vec::new(),
         }
     }
 
@@ -584,14 +588,17 @@ impl FluidStage {
 
     /// Advances the water by `dt` under gravity `g`; walls are fixed. `stable_dt` is the step
     /// the stability limits allow (`dt` is shorter when a step lands on an output time): the
-    /// PPE's density term relaxes over it (see the module documentation).
+    /// PPE's density term relaxes over it (see the module documentation). With a `skeleton`
+    /// (soil around the water, [`seepage`]) the projection carries the drag and the soil's
+    /// response, and `skeleton_velocity` holds the soil's velocity at every water particle
+    /// after it.
     pub fn step(
         &mut self,
         water: &mut FluidSet<2>,
         walls: &WallSet<2>,
         g: &Vector2<f64>,
-        dt: f64,
-        stable_dt: f64,
+        (dt, stable_dt): (f64, f64),
+        skeleton: Option<&seepage::Skeleton>,
     ) -> Result<(), FluidError> {
         let mut clock = StepClock::start();
         // 1. neighbours, pair kernels and geometry at x^n
@@ -612,15 +619,21 @@ impl FluidStage {
             self.spacing,
         );
         self.record_density_error(&marks, &water.density);
-        let (relief, mobility) = seepage::relief_and_mobility(water, self.rest_density, dt);
+        let response = seepage::responses(&water.porosity, skeleton, self.rest_density, dt);
+        let mobility = response.iter().map(|r| r.mobility).collect();
+        let skeleton_velocity = skeleton.map_or_else(
+            || vec![Vector2::zeros(); water.len()],
+            |s| s.velocity.clone(),
+        );
         let step = StepData {
             walls,
             hood,
             nodes: marks.nodes,
             near_surface: marks.near_surface,
             pushed_back,
-            relief,
+            response,
             mobility,
+            skeleton_velocity,
             g: *g,
             dt,
         };
@@ -839,10 +852,17 @@ impl FluidStage {
         let (nw, dt, g) = (step.hood.n_water, step.dt, &step.g);
         let (rho0, vol) = (self.rest_density, &step.hood.volume);
         let relaxation_dt = stable_dt.max(dt);
-        // u_j = ρ0 (v*_j − g Δt): J̃*_j = (M_j/Δt) u_j; walls are at rest (u = 0)
+        // J̃*_j = J*_j − M_j ρ0 g = (M_j/Δt) u_j; walls are at rest (u = 0)
+        let flux: Vec<Vector2<f64>> = (0..nw)
+            .map(|j| {
+                let r = &step.response[j];
+                v_star[j] * r.flux_w + step.skeleton_velocity[j] * r.flux_s
+                    - g * (r.mobility * dt * rho0)
+            })
+            .collect();
         let u_of = |j: usize| {
             if j < nw {
-                (v_star[j] - g * dt) * rho0
+                flux[j] / step.mobility[j]
             } else {
                 Vector2::zeros()
             }
@@ -854,7 +874,7 @@ impl FluidStage {
                     return 0.0;
                 }
                 let (mut div, mut hydrostatic) = (0.0, 0.0);
-                let flux_i = u_of(i) * step.mobility[i];
+                let flux_i = flux[i];
                 for (j, pk) in step.hood.row(i) {
                     let flux_j = if j < nw {
                         hydrostatic +=
@@ -985,9 +1005,10 @@ impl FluidStage {
         Ok(Preconditioner::Ic0(ic))
     }
 
-    /// Phases 5–7: v^{n+1} = v* − Δt ∇p/ρ0, x^{n+1} = x^n + Δt v^{n+1}, shifting and the
-    /// no-penetration backstop; sets the water's positions and velocities, `max_acceleration`
-    /// and `wall_guard_hits`.
+    /// Phases 5–7: v^{n+1} = v* − Δt ∇p/ρ0 (with the drag and the skeleton, [`seepage`]),
+    /// x^{n+1} = x^n + Δt v^{n+1}, shifting and the no-penetration backstop; sets the water's
+    /// positions and velocities, `skeleton_velocity`, `max_acceleration` and
+    /// `wall_guard_hits`.
     fn correct(
         &mut self,
         step: &StepData,
@@ -995,13 +1016,17 @@ impl FluidStage {
         prediction: &Prediction,
         node_pressure: &[f64],
     ) {
-        let (dt, rho0) = (step.dt, self.rest_density);
+        let dt = step.dt;
         let this = &*self;
-        let updated: Vec<(Vector2<f64>, Vector2<f64>, f64, bool)> = (0..step.hood.n_water)
+        type Updated = (Vector2<f64>, Vector2<f64>, Vector2<f64>, f64, bool);
+        let updated: Vec<Updated> = (0..step.hood.n_water)
             .into_par_iter()
             .map(|i| {
                 let grad_p = this.pressure_gradient(step, node_pressure, i);
-                let mut v = (prediction.v_star[i] - grad_p * (dt / rho0)) * step.relief[i];
+                let (r, v_s) = (&step.response[i], &step.skeleton_velocity[i]);
+                let v_star = &prediction.v_star[i];
+                let mut v = v_star * r.water_w + v_s * r.water_s - grad_p * r.water_p;
+                let solid = v_star * r.solid_w + v_s * r.solid_s - grad_p * r.solid_p;
                 // the explicit (body force and viscous) acceleration; the pressure is implicit
                 // and the wall contact a kinematic constraint (see [`walls`])
                 let accel = prediction.explicit_accel[i];
@@ -1010,14 +1035,16 @@ impl FluidStage {
                     x += this.shift(step, i, &v);
                 }
                 let hit = walls::backstop(&mut x, &mut v, step.walls, step.hood.wall_neighbours(i));
-                (x, v, accel, hit)
+                (x, v, solid, accel, hit)
             })
             .collect();
         let mut amax: f64 = 0.0;
-        for (i, (x, v, accel, hit)) in updated.into_iter().enumerate() {
+        self.skeleton_velocity.clear();
+        for (i, (x, v, solid, accel, hit)) in updated.into_iter().enumerate() {
             amax = amax.max(accel);
             water.position[i] = x;
             water.velocity[i] = v;
+            self.skeleton_velocity.push(solid);
             self.wall_guard_hits += u64::from(hit);
         }
         self.max_acceleration = amax;

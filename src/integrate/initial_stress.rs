@@ -29,13 +29,19 @@ pub struct RampReport {
 
 /// σ_yy = −g Σ ρ dz over the soil above each particle in its lattice column (half its own
 /// cell included), σ_xx = σ_zz = K0 σ_yy; K0 = 1 − sin φ (Jaky) unless given, ν/(1−ν) for a
-/// linear elastic material. Refused when a particle's state lies outside its yield surface.
+/// linear elastic material. σ is the effective stress: saturated soil weighs its buoyant
+/// (1 − n)(ρs − ρw) (the pore water carries the rest as hydrostatic pressure), soil above the
+/// water its dry (1 − n) ρs. Refused when a particle's state lies outside its yield surface.
 pub(super) fn apply_geostatic(sim: &mut Simulation) -> Result<(), CaseError> {
     let InitialStress::Geostatic { k0 } = sim.scene.case.initial_stress else {
         return Ok(());
     };
     let dx = sim.spacing();
     let g = -sim.gravity.y;
+    let rho_w = sim.scene.case.water_material.density;
+    let buoyancy: Vec<f64> = (sim.scene.case.material.iter())
+        .map(|m| m.pores().map_or(0.0, |p| (1.0 - p.porosity) * rho_w))
+        .collect();
     let soil = &mut sim.soil;
     let mut columns: HashMap<i64, Vec<usize>> = HashMap::new();
     for (i, x) in soil.position.iter().enumerate() {
@@ -52,7 +58,12 @@ pub(super) fn apply_geostatic(sim: &mut Simulation) -> Result<(), CaseError> {
         column.sort_by(|&a, &b| soil.position[b].y.total_cmp(&soil.position[a].y));
         let mut sigma_v = 0.0;
         for &i in column.iter() {
-            let half = 0.5 * g * soil.density[i] * dx;
+            let lift = if soil.saturated[i] {
+                buoyancy[soil.material[i] as usize]
+            } else {
+                0.0
+            };
+            let half = 0.5 * g * (soil.density[i] - lift) * dx;
             sigma_v -= half;
             let mat = &stage.materials[soil.material[i] as usize];
             let k0 = k0.unwrap_or_else(|| match mat.yield_criterion {

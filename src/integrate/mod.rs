@@ -1,16 +1,17 @@
 //! The simulation: particle sets, the stages a scene needs, and one explicit `step()` with a fixed
 //! order — neighbours → soil velocity gradient → stress update → wall stress → momentum →
-//! symplectic-Euler (leapfrog) update v ← v + a dt, x ← x + v dt, ρ ← ρ + dρ/dt dt; then the
-//! water's projection step (`fluid`: predictor → pressure Poisson equation → corrector → shift).
-//! Water and soil do not act on each other yet (coupling is a later stage); while the soil
-//! settles under a gravity ramp the water waits.
+//! the soil's predicted velocity v ← v + a dt; then the water's projection step (`fluid`:
+//! predictor → pressure Poisson equation → corrector → shift), which with pore water
+//! (`coupling`) carries the drag and the skeleton's response to the pore pressure and corrects
+//! the soil's velocity; then x ← x + v dt, ρ ← ρ + dρ/dt dt for the soil (symplectic Euler).
+//! While the soil settles under a gravity ramp the water waits.
 
 mod initial_stress;
 
 pub use initial_stress::RampReport;
 
 use crate::boundary;
-use crate::coupling::Coupling;
+use crate::coupling::{self, Coupling};
 use crate::fluid::{FluidError, FluidStage};
 use crate::kernel::Kernel;
 use crate::neighbours::{CellGrid, NeighbourList};
@@ -129,8 +130,8 @@ impl Simulation {
     /// Builds particles and stages; applies a geostatic initial stress (refused when it lies
     /// outside the yield surface). The gravity ramp is run separately by `settle_under_gravity`.
     pub fn new(scene: Scene) -> Result<Simulation, CaseError> {
-        let (soil, mut taken) = build_soil(&scene);
-        let water = build_water(&scene, &mut taken);
+        let (mut soil, mut taken) = build_soil(&scene);
+        let water = build_water(&scene, &mut taken, &mut soil);
         let mut walls = build_walls(&scene, &mut taken);
         let n = &scene.case.numerics;
         let kernel = Kernel::<2>::new(n.kernel, scene.smoothing_length());
@@ -165,6 +166,21 @@ impl Simulation {
             )
         });
         let coupling = Coupling::new(&scene, kernel, &soil, &water, &mut walls);
+        let end = scene.case.time.end;
+        if let Some(x) =
+            coupling::no_slip_wall_beside_moving_saturated_soil(&soil, &walls, &kernel, end)
+        {
+            return Err(CaseError::Invalid {
+                file: scene.path.clone(),
+                key: "wall".into(),
+                reason: format!(
+                    "the no-slip wall at ({:.3}, {:.3}) m lies beside saturated soil that is free \
+                     to move: use slip = \"free_slip\" there, or hold the soil (a no-slip wall \
+                     beside moving saturated soil is not supported yet)",
+                    x.x, x.y
+                ),
+            });
+        }
         let g = &scene.case.physics.gravity;
         let bounds = particle_bounds(&soil, &water, &walls);
         let domain = domain_box(bounds, !walls.is_empty(), dx);
@@ -300,22 +316,15 @@ impl Simulation {
             self.steps += 1;
             return Ok(dt);
         }
-        if self.soil_moves() {
-            self.soil_step(dt);
+        let soil_moves = self.soil_moves();
+        if soil_moves {
+            self.soil_forces(dt);
         }
-        if let Some(fluid) = self.fluid_stage.as_mut() {
-            if self.damping == 0.0 {
-                if let Some(coupling) = self.coupling.as_mut() {
-                    coupling.update(&mut self.water, &self.soil, &self.walls);
-                }
-                let g = self.gravity * self.gravity_scale;
-                fluid
-                    .step(&mut self.water, &self.walls, &g, dt, stable)
-                    .map_err(|FluidError::Solver(e)| Breakdown::PressureSolve {
-                        step: self.steps,
-                        message: e.to_string(),
-                    })?;
-            }
+        if self.fluid_stage.is_some() && self.damping == 0.0 {
+            self.water_step(dt)?;
+        }
+        if soil_moves {
+            self.soil_positions(dt);
         }
         let t0 = Instant::now();
         self.remove_escaped_water();
@@ -330,8 +339,37 @@ impl Simulation {
         check.map(|_| dt)
     }
 
-    /// The soil's part of a step: neighbours, stress, momentum and the leapfrog update.
-    fn soil_step(&mut self, dt: f64) {
+    /// The water's part of a step: with pore water, the coupling gives it the skeleton, and the
+    /// projection's correction of the skeleton's velocity goes back to the soil.
+    ///
+    /// The PPE's density term relaxes over the water's own stable step, not the soil's (which
+    /// can be a hundred times shorter): over the soil's step it asked for 0.14 m/s from the
+    /// initial density deficit below the free surface of a submerged layer (measured).
+    fn water_step(&mut self, dt: f64) -> Result<(), Breakdown> {
+        let fluid = self.fluid_stage.as_mut().expect("checked by the caller");
+        let g = self.gravity * self.gravity_scale;
+        let cfl = self.scene.case.time.cfl;
+        let stable = fluid.stable_dt(&self.water, cfl, g.norm());
+        if let Some(coupling) = self.coupling.as_mut() {
+            coupling.update(&mut self.water, &self.soil, &self.walls, self.time);
+        }
+        let skeleton = self.coupling.as_ref().map(|c| &c.skeleton);
+        fluid
+            .step(&mut self.water, &self.walls, &g, (dt, stable), skeleton)
+            .map_err(|FluidError::Solver(e)| Breakdown::PressureSolve {
+                step: self.steps,
+                message: e.to_string(),
+            })?;
+        if let Some(coupling) = self.coupling.as_mut() {
+            coupling.correct_soil(&mut self.soil, &fluid.skeleton_velocity, self.time);
+        }
+        Ok(())
+    }
+
+    /// The soil's forces and predicted velocity: neighbours, stress, momentum and
+    /// v ← v + a dt (the first half of the leapfrog update; the water's projection may then
+    /// correct v before [`Simulation::soil_positions`]).
+    fn soil_forces(&mut self, dt: f64) {
         let t0 = Instant::now();
         self.find_neighbours();
         let stage = self.soil_stage.as_mut().expect("checked above");
@@ -366,8 +404,6 @@ impl Simulation {
                 continue;
             }
             soil.velocity[i] += stage.acceleration[i] * dt;
-            soil.position[i] += soil.velocity[i] * dt;
-            soil.density[i] += stage.density_rate[i] * dt;
             amax = amax.max(stage.acceleration[i].norm());
         }
         self.max_acceleration = amax;
@@ -376,6 +412,21 @@ impl Simulation {
         self.timers.soil_strain_stress += (t2 - t1).as_secs_f64();
         self.timers.soil_momentum += (t3 - t2).as_secs_f64();
         self.timers.integrate += (t4 - t3).as_secs_f64();
+    }
+
+    /// The second half of the soil's leapfrog update: x ← x + v dt, ρ ← ρ + dρ/dt dt.
+    fn soil_positions(&mut self, dt: f64) {
+        let t0 = Instant::now();
+        let stage = self.soil_stage.as_ref().expect("soil present");
+        let soil = &mut self.soil;
+        for i in 0..soil.len() {
+            if soil.held_until[i] > self.time {
+                continue;
+            }
+            soil.position[i] += soil.velocity[i] * dt;
+            soil.density[i] += stage.density_rate[i] * dt;
+        }
+        self.timers.integrate += t0.elapsed().as_secs_f64();
     }
 
     /// Whether some soil particle is free to move now (not held in place).

@@ -25,6 +25,8 @@ pub struct SoilSet<const D: usize> {
     pub material: Vec<u16>,
     /// Held in place (velocity zero, position fixed) until this time (s).
     pub held_until: Vec<f64>,
+    /// Whether pore water was laid on the particle's cell (saturated porous soil).
+    pub saturated: Vec<bool>,
     pub id: Vec<u32>,
 }
 
@@ -52,9 +54,6 @@ pub struct FluidSet<const D: usize> {
     pub pressure: Vec<f64>,
     /// Porosity n the particle sees (1 in free water; set by the coupling each step in pores).
     pub porosity: Vec<f64>,
-    /// Drag coefficient B = n² γw / k (kg/(m³ s)) of held soil on the water, the seepage force
-    /// per unit volume being −B v (0 in free water; set by the coupling each step).
-    pub drag: Vec<f64>,
     /// Whether the particle was on the free surface (p = 0 imposed) in the last pressure solve.
     pub free_surface: Vec<bool>,
     pub id: Vec<u32>,
@@ -81,7 +80,6 @@ impl<const D: usize> FluidSet<D> {
         retain(&mut self.mass, keep);
         retain(&mut self.pressure, keep);
         retain(&mut self.porosity, keep);
-        retain(&mut self.drag, keep);
         retain(&mut self.free_surface, keep);
         retain(&mut self.id, keep);
     }
@@ -141,7 +139,8 @@ fn vec2(p: [f64; 2]) -> SVector<f64, 2> {
 #[derive(Default)]
 pub struct Claimed {
     cells: HashSet<(i64, i64)>,
-    porous: HashMap<(i64, i64), f64>,
+    /// Porosity and soil particle of each cell of porous soil.
+    porous: HashMap<(i64, i64), (f64, usize)>,
 }
 
 impl Claimed {
@@ -169,9 +168,12 @@ pub fn build_soil(scene: &Scene) -> (SoilSet<2>, Claimed) {
                 continue;
             }
             if let Some(p) = pores {
-                taken.porous.insert((i, j), p.porosity);
+                taken
+                    .porous
+                    .insert((i, j), (p.porosity, soil.position.len()));
             }
             soil.held_until.push(body.held_until());
+            soil.saturated.push(false);
             let x = vec2(cell_centre(i, j, dx));
             soil.id.push(soil.position.len() as u32);
             soil.position.push(x);
@@ -191,7 +193,7 @@ pub fn build_soil(scene: &Scene) -> (SoilSet<2>, Claimed) {
 /// empty cell free water of mass ρ0 dx² (per unit thickness); in a cell of porous soil pore water
 /// of mass n ρ0 dx², co-located with the soil particle (the overlap is saturated soil). Cells of
 /// dry soil and cells of earlier water are skipped.
-pub fn build_water(scene: &Scene, taken: &mut Claimed) -> FluidSet<2> {
+pub fn build_water(scene: &Scene, taken: &mut Claimed, soil: &mut SoilSet<2>) -> FluidSet<2> {
     let dx = scene.spacing();
     let rho0 = scene.case.water_material.density;
     let mut water = FluidSet::<2>::default();
@@ -199,7 +201,10 @@ pub fn build_water(scene: &Scene, taken: &mut Claimed) -> FluidSet<2> {
     for body in &scene.case.water {
         for (i, j) in LatticePolygon::new(&body.outline(), dx).cells() {
             let porosity = match taken.porous.get(&(i, j)).copied() {
-                Some(n) if wet.insert((i, j)) => n,
+                Some((n, s)) if wet.insert((i, j)) => {
+                    soil.saturated[s] = true;
+                    n
+                }
                 Some(_) => continue,
                 None if taken.claim((i, j)) => 1.0,
                 None => continue,
@@ -211,7 +216,6 @@ pub fn build_water(scene: &Scene, taken: &mut Claimed) -> FluidSet<2> {
             water.mass.push(porosity * rho0 * dx * dx);
             water.pressure.push(0.0);
             water.porosity.push(porosity);
-            water.drag.push(0.0);
             water.free_surface.push(false);
         }
     }

@@ -293,8 +293,9 @@ fn check_bodies(scene: &Scene) -> Check {
     Ok(())
 }
 
-/// `held_until` is a time ≥ 0; a body of porous soil in a case with water is held for the whole
-/// run (the skeleton's response to the pore water is not built yet: `coupling`).
+/// `held_until` is a time ≥ 0; porous soil in a case with water needs gravity (its drag is
+/// n² γw/k) and, unless held for the whole run, the drained (buoyant geostatic) start: a gravity
+/// ramp or a stress-free start would load the skeleton undrained.
 fn check_held(scene: &Scene, b: &BodySpec, key: &dyn Fn(&str) -> String) -> Check {
     let held = b.held_until();
     if !(held.is_finite() && held >= 0.0) {
@@ -306,22 +307,22 @@ fn check_held(scene: &Scene, b: &BodySpec, key: &dyn Fn(&str) -> String) -> Chec
     let porous = scene
         .material_index(b.material())
         .is_some_and(|m| scene.case.material[m].pores().is_some());
-    let end = scene.case.time.end;
-    let g = &scene.case.physics.gravity;
-    if porous && !scene.case.water.is_empty() && g.iter().all(|&c| c == 0.0) {
+    if !porous || scene.case.water.is_empty() {
+        return Ok(());
+    }
+    if scene.case.physics.gravity.iter().all(|&c| c == 0.0) {
         return fail(
             "physics.gravity",
             "must not be zero with water in porous soil: the drag n² γw/k needs γw = ρw |g|",
         );
     }
-    if porous && !scene.case.water.is_empty() && held < end {
+    let geostatic = matches!(scene.case.initial_stress, InitialStress::Geostatic { .. });
+    if held < scene.case.time.end && !geostatic {
         return fail(
-            key("held_until"),
-            format!(
-                "a porous soil body in a case with water must be held for the whole run \
-                 (held_until ≥ time.end = {end} s): the skeleton's response to the pore water \
-                 is not built yet"
-            ),
+            "initial_stress.kind",
+            "must be \"geostatic\" for porous soil under water that is not held for the whole \
+             run: the saturated soil starts from its buoyant weight (a ramp or a stress-free \
+             start would load it undrained)",
         );
     }
     Ok(())
