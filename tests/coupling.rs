@@ -234,3 +234,45 @@ fn submerged_sand_free_to_move_stays_at_rest_on_its_buoyant_weight() {
     }
     assert!((steps[1] / steps[0] - 1.0).abs() < 0.1, "steps {steps:?}");
 }
+
+/// The Terzaghi column's first 0.02 s (T_v = 0.027) at three conductivities: under the sudden
+/// 50 kPa load the pore water carries it (excess pore pressure at mid-depth within 3% of the
+/// load at k = 1e-3 m/s, where the series still gives u/u0 = 0.9995), and the time step is the
+/// soil's whatever k (within 10% from 1e-3 to 1e-7 m/s: the drag is implicit). The full
+/// consolidation is `geosph validate coupling`.
+#[test]
+fn terzaghi_column_takes_the_load_in_its_pore_water_at_the_soils_time_step() {
+    let mut steps = Vec::new();
+    for k in [1e-3, 1e-5, 1e-7] {
+        let set = format!("material.0.hydraulic_conductivity={k}");
+        let mut sim = Simulation::new(common::shipped("terzaghi_consolidation", &[&set])).unwrap();
+        assert!(run_to(&mut sim, 0.02), "k = {k}: the column stopped");
+        let w = &sim.water;
+        let mid: Vec<usize> = (0..w.len())
+            .filter(|&i| (w.position[i].y - 0.5).abs() < 0.011)
+            .collect();
+        let surface = w.position.iter().map(|x| x.y).fold(f64::MIN, f64::max) + 0.01;
+        let excess = mid
+            .iter()
+            .map(|&i| w.pressure[i] - GAMMA_W * (surface - w.position[i].y))
+            .sum::<f64>()
+            / mid.len() as f64;
+        println!(
+            "Terzaghi k = {k}: mid-depth excess pore pressure {:.4} Δσ, dt_min {:.3e} s",
+            excess / 5e4,
+            sim.dt_min
+        );
+        if k == 1e-3 {
+            assert!(
+                (excess / 5e4 - 1.0).abs() < 0.03,
+                "u0 = {} Δσ",
+                excess / 5e4
+            );
+        }
+        steps.push(sim.dt_min);
+    }
+    assert!(
+        steps.iter().all(|dt| (dt / steps[0] - 1.0).abs() < 0.1),
+        "steps {steps:?}"
+    );
+}

@@ -205,11 +205,12 @@ impl Coupling {
 
     /// Carries the projection's correction of the skeleton's velocity at the water particles
     /// (`skeleton_velocity` after − [`Skeleton::velocity`] before) to every porous soil particle
-    /// not held at `time`: the kernel-weighted mean over the water around it.
+    /// not held at `time`: the mean over the water around it weighted by W (1 − n), the solid
+    /// there (`porosity` of each water particle).
     pub fn correct_soil(
         &mut self,
         soil: &mut SoilSet<2>,
-        skeleton_velocity: &[Vector2<f64>],
+        (skeleton_velocity, porosity): (&[Vector2<f64>], &[f64]),
         time: f64,
     ) {
         let t0 = std::time::Instant::now();
@@ -222,6 +223,7 @@ impl Coupling {
             let (mut sum, mut weight) = (Vector2::zeros(), 0.0);
             for &(i, w) in near {
                 let i = i as usize;
+                let w = w * (1.0 - porosity[i]);
                 sum += (skeleton_velocity[i] - before[i]) * w;
                 weight += w;
             }

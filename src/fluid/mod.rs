@@ -1068,10 +1068,46 @@ impl FluidStage {
             grad_p += pk.grad * (vol[j] * (p_j - p_i));
         }
         let mut grad_p = geo.correction * grad_p;
+        let in_soil = step.response[i].flux_w < 1.0;
+        if in_soil && geo.wall_face.is_finite() {
+            if let Some(along) = self.gradient_over_water(step, node_pressure, i) {
+                // the wall's normal component from the mirror, the rest from the water
+                let x_i = &step.hood.nodes_x[i];
+                let nearest = step.hood.wall_neighbours(i).min_by(|&a, &b| {
+                    let d = |w: usize| step.walls.distance_in_front(w, x_i);
+                    d(a).total_cmp(&d(b))
+                });
+                if let Some(b) = nearest {
+                    let n = step.walls.normal[b];
+                    grad_p = n * n.dot(&grad_p) + (along - n * n.dot(&along));
+                }
+            }
+        }
         if step.pushed_back[i] && p_i > 0.0 {
             grad_p += walls::push_back(&geo.grad_c_plain, p_i);
         }
         grad_p
+    }
+
+    /// ∇p_i from the water neighbours alone, with their own kernel-gradient correction (exact
+    /// for a linear field on the truncated support), for pore water beside a wall: the wall's
+    /// hydrostatic mirror also imposes the hydrostatic gradient along the wall, which seepage
+    /// does not follow (measured: the Terzaghi column's initial excess pore pressure 1.06 Δσ
+    /// with the mirror, 1.00 without). `None` where that correction is near singular.
+    fn gradient_over_water(
+        &self,
+        step: &StepData,
+        node_pressure: &[f64],
+        i: usize,
+    ) -> Option<Vector2<f64>> {
+        let (nw, vol) = (step.hood.n_water, &step.hood.volume);
+        let (mut sum, mut m) = (Vector2::zeros(), Matrix2::zeros());
+        for (j, pk) in step.hood.row(i).filter(|&(j, _)| j < nw) {
+            sum += pk.grad * (vol[j] * (node_pressure[j] - node_pressure[i]));
+            m -= pk.x_ij * pk.grad.transpose() * vol[j];
+        }
+        let inverse = m.try_inverse().filter(|_| m.determinant() > 0.1)?;
+        Some(inverse * sum)
     }
 
     /// The Lind et al. (2012) shift of water particle i moving at `v` ([`lind2012_shifting`]),

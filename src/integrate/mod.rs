@@ -16,7 +16,7 @@ use crate::fluid::{FluidError, FluidStage};
 use crate::kernel::Kernel;
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::particles::{build_soil, build_walls, build_water, FluidSet, SoilSet, WallSet};
-use crate::scene::{CaseError, Scene};
+use crate::scene::{CaseError, LoadSpec, Scene};
 use crate::soil::{MaterialModel, SoilNeighbours, SoilNumerics, SoilStage};
 use nalgebra::Vector2;
 use std::time::Instant;
@@ -124,6 +124,8 @@ pub struct Simulation {
     /// [`Simulation::remove_escaped_water`]), and the fastest of it (m/s).
     pub water_escaped: u64,
     pub water_escape_speed_max: f64,
+    /// Acceleration from the surface loads of each soil particle (empty without loads).
+    load_acceleration: Vec<Vector2<f64>>,
 }
 
 impl Simulation {
@@ -212,7 +214,9 @@ impl Simulation {
             ramp: None,
             water_escaped: 0,
             water_escape_speed_max: 0.0,
+            load_acceleration: Vec::new(),
         };
+        sim.load_acceleration = surface_loads(&sim.scene, &sim.soil);
         initial_stress::apply_geostatic(&mut sim)?;
         Ok(sim)
     }
@@ -361,7 +365,8 @@ impl Simulation {
                 message: e.to_string(),
             })?;
         if let Some(coupling) = self.coupling.as_mut() {
-            coupling.correct_soil(&mut self.soil, &fluid.skeleton_velocity, self.time);
+            let at_water = (&fluid.skeleton_velocity[..], &self.water.porosity[..]);
+            coupling.correct_soil(&mut self.soil, at_water, self.time);
         }
         Ok(())
     }
@@ -403,8 +408,12 @@ impl Simulation {
             if soil.held_until[i] > self.time {
                 continue;
             }
-            soil.velocity[i] += stage.acceleration[i] * dt;
-            amax = amax.max(stage.acceleration[i].norm());
+            let mut a = stage.acceleration[i];
+            if let Some(load) = self.load_acceleration.get(i) {
+                a += load;
+            }
+            soil.velocity[i] += a * dt;
+            amax = amax.max(a.norm());
         }
         self.max_acceleration = amax;
         let t4 = Instant::now();
@@ -535,6 +544,41 @@ fn spray_bounds(
 ) -> (f64, f64, f64) {
     let ((lo, hi), top) = (if has_walls { bounds } else { domain }, domain.1.y);
     (lo.x, hi.x, top)
+}
+
+/// The acceleration p dx/m of the topmost soil particle of each lattice column under a surface
+/// load ([`LoadSpec::Surface`]), 0 for the others; empty when the scene has no load.
+fn surface_loads(scene: &Scene, soil: &SoilSet<2>) -> Vec<Vector2<f64>> {
+    if scene.case.load.is_empty() {
+        return Vec::new();
+    }
+    let dx = scene.spacing();
+    let up = -Vector2::new(scene.case.physics.gravity[0], scene.case.physics.gravity[1])
+        .try_normalize(0.0)
+        .unwrap_or(Vector2::new(0.0, -1.0));
+    let mut top: std::collections::BTreeMap<i64, usize> = std::collections::BTreeMap::new();
+    for (i, x) in soil.position.iter().enumerate() {
+        let column = (x.x / dx).floor() as i64;
+        let higher = |j: usize| x.dot(&up) > soil.position[j].dot(&up);
+        if top.get(&column).is_none_or(|&j| higher(j)) {
+            top.insert(column, i);
+        }
+    }
+    let mut acceleration = vec![Vector2::zeros(); soil.len()];
+    for LoadSpec::Surface {
+        pressure,
+        x_min,
+        x_max,
+    } in &scene.case.load
+    {
+        for &i in top.values() {
+            let x = soil.position[i].x;
+            if x > *x_min && x < *x_max {
+                acceleration[i] -= up * (pressure * dx / soil.mass[i]);
+            }
+        }
+    }
+    acceleration
 }
 
 /// The bounding box of all particles.

@@ -32,6 +32,23 @@ pub struct CaseFile {
     pub wall: Vec<WallSpec>,
     #[serde(default)]
     pub probe: Vec<ProbeSpec>,
+    /// Loads on the soil (`[[load]]`).
+    #[serde(default)]
+    pub load: Vec<LoadSpec>,
+}
+
+/// A load on the soil, applied from the start of the run.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LoadSpec {
+    /// A uniform pressure (Pa, pushing down) on the soil's surface between `x_min` and `x_max`:
+    /// the topmost soil particle of each lattice column there carries the force p dx (per
+    /// metre of thickness), which follows it as it moves.
+    Surface {
+        pressure: f64,
+        x_min: f64,
+        x_max: f64,
+    },
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

@@ -2,8 +2,8 @@
 
 use super::lattice::LatticePolygon;
 use super::{
-    BodySpec, InitialStress, MaterialSpec, PpeSource, ProbeSet, ProbeSpec, Scene, WallSpec,
-    WaterBodySpec,
+    BodySpec, InitialStress, LoadSpec, MaterialSpec, PpeSource, ProbeSet, ProbeSpec, Scene,
+    WallSpec, WaterBodySpec,
 };
 
 type Check = Result<(), (String, String)>;
@@ -88,7 +88,32 @@ pub(super) fn check(scene: &Scene) -> Check {
     check_water(scene)?;
     check_walls(scene)?;
     check_initial_stress(scene)?;
-    check_probes(scene)
+    check_probes(scene)?;
+    check_loads(scene)
+}
+
+fn check_loads(scene: &Scene) -> Check {
+    for (i, l) in scene.case.load.iter().enumerate() {
+        let key = |k: &str| format!("load.{i}.{k}");
+        let LoadSpec::Surface {
+            pressure,
+            x_min,
+            x_max,
+        } = l;
+        if !pressure.is_finite() {
+            return fail(
+                key("pressure"),
+                format!("must be a finite number, got {pressure}"),
+            );
+        }
+        if !(x_min.is_finite() && x_max.is_finite() && x_min < x_max) {
+            return fail(key("x_max"), "a surface load needs finite x_min < x_max");
+        }
+        if scene.case.soil.is_empty() {
+            return fail(key("kind"), "a surface load needs soil in the scene");
+        }
+    }
+    Ok(())
 }
 
 /// Most particles a case may build: a run takes about 1 kB a particle with its neighbour lists

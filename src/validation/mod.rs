@@ -4,6 +4,7 @@
 
 pub mod bui_collapse;
 pub mod calibration;
+pub mod coupling;
 pub mod dam_break;
 mod error;
 pub mod figures;
@@ -97,11 +98,12 @@ impl Paths {
 }
 
 /// The validation cases by name.
-pub const NAMES: [&str; 4] = [
+pub const NAMES: [&str; 5] = [
     "bui2008_collapse",
     "thesis_slopes",
     "slope_stability",
     "dam_break",
+    "coupling",
 ];
 
 /// Runs the named validations (`all` for every one), writing each section as soon as it is done
@@ -124,6 +126,7 @@ pub fn run(names: &[String], quick: bool, paths: &Paths) -> Result<PathBuf, Vali
             "bui2008_collapse" => bui_collapse::validate(quick, paths),
             "thesis_slopes" => slopes::validate(quick, paths),
             "slope_stability" => slope_stability::validate(quick, paths),
+            "coupling" => coupling::validate(quick, paths),
             _ => dam_break::validate(quick, paths),
         };
         outcome = section.and_then(|mut section| {

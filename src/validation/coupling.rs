@@ -1,0 +1,382 @@
+//! Pore water and soil: Terzaghi's one-dimensional consolidation of `cases/terzaghi_consolidation`
+//! against the Fourier series (validation/data/terzaghi_1d_consolidation.csv): the degree of
+//! consolidation U(T_v), the isochrones u/u0(z) and the initial excess pore pressure; and the
+//! time step at conductivities 100 and 10 000 times smaller (the step must not depend on k).
+
+use super::{Check, Paths, Section, ValidationError};
+use crate::integrate::Simulation;
+use crate::output::plot::{Series, SeriesStyle};
+use crate::scene::{LoadSpec, MaterialSpec, Scene};
+
+/// The reference series.
+pub const SERIES: &str = "terzaghi_1d_consolidation.csv";
+/// |U − U_series| over 0.05 ≤ T_v ≤ 1.
+const U_TOLERANCE: f64 = 0.03;
+/// |u/u0 − series| on the isochrones, below the top three layers.
+const ISOCHRONE_TOLERANCE: f64 = 0.05;
+/// |u0/Δσ − 1|.
+const U0_TOLERANCE: f64 = 0.03;
+/// The isochrones compared.
+const ISOCHRONE_TV: [f64; 2] = [0.1, 0.5];
+
+/// The column's constants from its case: load Δσ, height H (the drainage length: impermeable
+/// base), c_v = k E_oed/γw and the final settlement Δσ H/E_oed.
+struct Column {
+    load: f64,
+    height: f64,
+    cv: f64,
+    final_settlement: f64,
+    /// The water's surface, where the excess pore pressure is measured from hydrostatic.
+    water_surface: f64,
+}
+
+impl Column {
+    fn of(sim: &Simulation) -> Result<Column, ValidationError> {
+        let case = &sim.scene.case;
+        let bad = |why: &str| ValidationError::run("coupling", why.to_string());
+        let Some(LoadSpec::Surface { pressure, .. }) = case.load.first() else {
+            return Err(bad("the Terzaghi case has no surface load"));
+        };
+        let Some(MaterialSpec::LinearElastic {
+            youngs_modulus: e,
+            poisson_ratio: nu,
+            hydraulic_conductivity: Some(k),
+            ..
+        }) = case.material.first()
+        else {
+            return Err(bad(
+                "the Terzaghi case needs a porous linear elastic material",
+            ));
+        };
+        let dx = sim.spacing();
+        let top = |y: &[f64]| y.iter().fold(f64::MIN, |a, &b| a.max(b)) + 0.5 * dx;
+        let soil_y: Vec<f64> = sim.soil.position.iter().map(|x| x.y).collect();
+        let water_y: Vec<f64> = sim.water.position.iter().map(|x| x.y).collect();
+        let base = soil_y.iter().fold(f64::MAX, |a, &b| a.min(b)) - 0.5 * dx;
+        let e_oed = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu));
+        let gamma_w = case.water_material.density * sim.gravity.norm();
+        let height = top(&soil_y) - base;
+        Ok(Column {
+            load: *pressure,
+            height,
+            cv: k * e_oed / gamma_w,
+            final_settlement: pressure * height / e_oed,
+            water_surface: top(&water_y),
+        })
+    }
+
+    fn time_of(&self, tv: f64) -> f64 {
+        tv * self.height * self.height / self.cv
+    }
+}
+
+/// The mean settlement of the soil's top row over the final one.
+fn degree_of_consolidation(sim: &Simulation, top_row: &[usize], column: &Column) -> f64 {
+    let s = &sim.soil;
+    let settlement = -top_row
+        .iter()
+        .map(|&i| s.position[i].y - s.initial_position[i].y)
+        .sum::<f64>()
+        / top_row.len() as f64;
+    settlement / column.final_settlement
+}
+
+/// The excess pore pressure over the load, u/Δσ, of each lattice row of pore water (mean over
+/// the row), as (z/H from the drained top, u/Δσ).
+fn isochrone(sim: &Simulation, column: &Column) -> Vec<(f64, f64)> {
+    let (w, dx) = (&sim.water, sim.spacing());
+    let gamma_w = sim.scene.case.water_material.density * sim.gravity.norm();
+    let rows = (column.height / dx).round() as usize;
+    (0..rows)
+        .filter_map(|r| {
+            let y = (r as f64 + 0.5) * dx;
+            let near: Vec<usize> = (0..w.len())
+                .filter(|&i| w.porosity[i] < 1.0 && (w.position[i].y - y).abs() < 0.5 * dx)
+                .collect();
+            (!near.is_empty()).then(|| {
+                let u = near
+                    .iter()
+                    .map(|&i| w.pressure[i] - gamma_w * (column.water_surface - w.position[i].y))
+                    .sum::<f64>()
+                    / near.len() as f64;
+                ((column.height - y) / column.height, u / column.load)
+            })
+        })
+        .collect()
+}
+
+/// What one run of the column gives: U(T_v) at the series' times, the isochrones, u0.
+struct Consolidation {
+    u_avg: Vec<(f64, f64)>,
+    isochrones: Vec<(f64, Vec<(f64, f64)>)>,
+    u0: f64,
+    steps: u64,
+    dt_min: f64,
+    wall_s: f64,
+}
+
+/// Runs the column (`set`: overrides) to the last T_v of `tv_avg`, sampling U there and the
+/// isochrones at [`ISOCHRONE_TV`]; u0 is the mean u/Δσ over the lower half at T_v = 0.01.
+fn consolidate(
+    paths: &Paths,
+    set: &[String],
+    tv_avg: &[f64],
+) -> Result<(Consolidation, Column), ValidationError> {
+    let run_error = |e: String| ValidationError::run("coupling", e);
+    let scene = Scene::load(&paths.case("terzaghi_consolidation"), set)
+        .map_err(|e| run_error(e.to_string()))?;
+    let started = std::time::Instant::now();
+    let mut sim = Simulation::new(scene).map_err(|e| run_error(e.to_string()))?;
+    let column = Column::of(&sim)?;
+    let top = sim
+        .soil
+        .position
+        .iter()
+        .map(|x| x.y)
+        .fold(f64::MIN, f64::max);
+    let top_row: Vec<usize> = (0..sim.soil.len())
+        .filter(|&i| sim.soil.position[i].y > top - 0.5 * sim.spacing())
+        .collect();
+    let mut samples: Vec<f64> = tv_avg
+        .iter()
+        .copied()
+        .chain(ISOCHRONE_TV)
+        .chain([0.01])
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples.dedup();
+    let mut out = Consolidation {
+        u_avg: Vec::new(),
+        isochrones: Vec::new(),
+        u0: f64::NAN,
+        steps: 0,
+        dt_min: 0.0,
+        wall_s: 0.0,
+    };
+    for tv in samples {
+        let t = column.time_of(tv);
+        while sim.time < t - 1e-12 {
+            sim.step(t)
+                .map_err(|b| run_error(format!("the column stopped at T_v = {tv}: {b}")))?;
+        }
+        if tv_avg.contains(&tv) {
+            out.u_avg
+                .push((tv, degree_of_consolidation(&sim, &top_row, &column)));
+        }
+        if ISOCHRONE_TV.contains(&tv) {
+            out.isochrones.push((tv, isochrone(&sim, &column)));
+        }
+        if tv == 0.01 {
+            let lower: Vec<f64> = (isochrone(&sim, &column).into_iter())
+                .filter(|(z, _)| *z > 0.5)
+                .map(|(_, u)| u)
+                .collect();
+            out.u0 = lower.iter().sum::<f64>() / lower.len().max(1) as f64;
+        }
+    }
+    out.steps = sim.steps;
+    out.dt_min = sim.dt_min;
+    out.wall_s = started.elapsed().as_secs_f64();
+    Ok((out, column))
+}
+
+/// The series' U(T_v) rows, and its isochrone at `tv` as (z/H, u/u0).
+fn series(paths: &Paths) -> Result<(super::Table, Vec<(f64, f64)>), ValidationError> {
+    let table = paths.reference(SERIES)?;
+    let (kind, tv, value) = (
+        table.column("kind")?,
+        table.column("Tv")?,
+        table.column("value")?,
+    );
+    let number = |s: &str| {
+        s.parse::<f64>()
+            .map_err(|_| ValidationError::run("coupling", format!("`{s}` in {SERIES}")))
+    };
+    let mut u = Vec::new();
+    for row in table.rows().iter().filter(|r| r[kind] == "Uavg") {
+        u.push((number(&row[tv])?, number(&row[value])?));
+    }
+    Ok((table, u))
+}
+
+fn isochrone_series(table: &super::Table, at: f64) -> Result<Vec<(f64, f64)>, ValidationError> {
+    let (kind, tv, z, value) = (
+        table.column("kind")?,
+        table.column("Tv")?,
+        table.column("z_over_Hdr")?,
+        table.column("value")?,
+    );
+    let number = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
+    Ok((table.rows().iter())
+        .filter(|r| r[kind] == "iso" && (number(&r[tv]) - at).abs() < 1e-12)
+        .map(|r| (number(&r[z]), number(&r[value])))
+        .collect())
+}
+
+/// Linear interpolation in a table of (x, y) sorted by x.
+fn interpolate(table: &[(f64, f64)], x: f64) -> f64 {
+    let k = table.partition_point(|p| p.0 < x).clamp(1, table.len() - 1);
+    let ((x0, y0), (x1, y1)) = (table[k - 1], table[k]);
+    y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+}
+
+pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> {
+    let (table, u_series) = series(paths)?;
+    let wanted: Vec<f64> = (u_series.iter().map(|p| p.0))
+        .filter(|&tv| (0.05..=1.0).contains(&tv))
+        .collect();
+    let spacing = if quick { 0.04 } else { 0.02 };
+    let set = vec![format!("numerics.spacing={spacing}")];
+    let (run, column) = consolidate(paths, &set, &wanted)?;
+    let mut section = Section {
+        name: "coupling".into(),
+        title: "Pore water and soil: Terzaghi consolidation".into(),
+        ..Section::default()
+    };
+    let cite = table.cite();
+    let u_err = (run.u_avg.iter())
+        .map(|&(tv, u)| (u - interpolate(&u_series, tv)).abs())
+        .fold(0.0, f64::max);
+    section.checks.push(Check {
+        name: "degree of consolidation".into(),
+        reference: cite.clone(),
+        metric: "max \\|U − U_series\\|, 0.05 ≤ T_v ≤ 1".into(),
+        value: format!("{u_err:.3}"),
+        tolerance: format!("{U_TOLERANCE}"),
+        pass: Some(u_err <= U_TOLERANCE),
+    });
+    let dx = spacing;
+    for (tv, profile) in &run.isochrones {
+        let reference = isochrone_series(&table, *tv)?;
+        let err = (profile.iter())
+            .filter(|(z, _)| *z > 3.0 * dx / column.height)
+            .map(|&(z, u)| (u - interpolate(&reference, z)).abs())
+            .fold(0.0, f64::max);
+        section.checks.push(Check {
+            name: format!("isochrone T_v = {tv}"),
+            reference: cite.clone(),
+            metric: "max \\|u/Δσ − series\\| below the top 3 layers".into(),
+            value: format!("{err:.3}"),
+            tolerance: format!("{ISOCHRONE_TOLERANCE}"),
+            pass: Some(err <= ISOCHRONE_TOLERANCE),
+        });
+    }
+    section.checks.push(Check {
+        name: "initial excess pore pressure".into(),
+        reference: "the load Δσ".into(),
+        metric: "u0/Δσ (lower half, T_v = 0.01)".into(),
+        value: format!("{:.3}", run.u0),
+        tolerance: format!("±{U0_TOLERANCE}"),
+        pass: Some((run.u0 - 1.0).abs() <= U0_TOLERANCE),
+    });
+    time_steps(&mut section, paths, &set, &run)?;
+    section.text.push(format!(
+        "Column H = {:.2} m, dx = {spacing} m, c_v = {:.3} m²/s (T_v = 1 at t = {:.3} s), final \
+         settlement Δσ H/E_oed = {:.2} mm under Δσ = {:.0} kPa; {} steps, smallest {:.2e} s, \
+         {:.0} s wall time. U is the top row's mean settlement over the final one; u the pore \
+         water's pressure over hydrostatic, row means.",
+        column.height,
+        column.cv,
+        column.time_of(1.0),
+        1e3 * column.final_settlement,
+        column.load / 1e3,
+        run.steps,
+        run.dt_min,
+        run.wall_s
+    ));
+    figures(&mut section, paths, &table, &u_series, &run)?;
+    Ok(section)
+}
+
+/// The time step at k/100 and k/10 000 (a few steps each) beside the consolidation run's.
+fn time_steps(
+    section: &mut Section,
+    paths: &Paths,
+    set: &[String],
+    run: &Consolidation,
+) -> Result<(), ValidationError> {
+    for k in [1e-5, 1e-7] {
+        let mut overrides = set.to_vec();
+        overrides.push(format!("material.0.hydraulic_conductivity={k}"));
+        let scene = Scene::load(&paths.case("terzaghi_consolidation"), &overrides)
+            .map_err(|e| ValidationError::run("coupling", e.to_string()))?;
+        let mut sim =
+            Simulation::new(scene).map_err(|e| ValidationError::run("coupling", e.to_string()))?;
+        for _ in 0..20 {
+            sim.step(f64::INFINITY)
+                .map_err(|b| ValidationError::run("coupling", b.to_string()))?;
+        }
+        let ratio = sim.dt_min / run.dt_min;
+        section.checks.push(Check {
+            name: format!("time step at k = {k:e} m/s"),
+            reference: format!("the step at k = 1e-3 m/s ({:.3e} s)", run.dt_min),
+            metric: "smallest step over 20 steps / reference".into(),
+            value: format!("{ratio:.3}"),
+            tolerance: "within 10%".into(),
+            pass: Some((ratio - 1.0).abs() <= 0.1),
+        });
+    }
+    Ok(())
+}
+
+fn figures(
+    section: &mut Section,
+    paths: &Paths,
+    table: &super::Table,
+    u_series: &[(f64, f64)],
+    run: &Consolidation,
+) -> Result<(), ValidationError> {
+    let line = |label: &str, points: Vec<(f64, f64)>, colour| Series {
+        label: label.into(),
+        points,
+        colour,
+        style: SeriesStyle::Line,
+    };
+    let markers = |label: &str, points: Vec<(f64, f64)>, colour| Series {
+        label: label.into(),
+        points,
+        colour,
+        style: SeriesStyle::Markers,
+    };
+    let within = |p: &&(f64, f64)| p.0 <= 1.1;
+    section.line_figure(
+        paths,
+        "coupling_terzaghi_degree.png",
+        "Terzaghi consolidation: degree of consolidation",
+        ("T_v", "U"),
+        &[
+            line(
+                "Terzaghi series",
+                u_series.iter().filter(within).copied().collect(),
+                (0, 0, 0),
+            ),
+            markers("geosph", run.u_avg.clone(), (200, 30, 30)),
+        ],
+        "Degree of consolidation U against the time factor T_v: the series (line) and the SPH \
+         column (circles).",
+    )?;
+    let mut series = Vec::new();
+    for (k, (tv, profile)) in run.isochrones.iter().enumerate() {
+        let colour = [(200, 30, 30), (30, 90, 200)][k % 2];
+        let flip = |v: Vec<(f64, f64)>| v.into_iter().map(|(z, u)| (u, z)).collect();
+        series.push(line(
+            &format!("series T_v = {tv}"),
+            flip(isochrone_series(table, *tv)?),
+            colour,
+        ));
+        series.push(markers(
+            &format!("geosph T_v = {tv}"),
+            flip(profile.clone()),
+            colour,
+        ));
+    }
+    section.line_figure(
+        paths,
+        "coupling_terzaghi_isochrones.png",
+        "Terzaghi consolidation: isochrones",
+        ("u/Δσ", "z/H (from the drained top)"),
+        &series,
+        "Excess pore pressure over the load against depth from the drained top at T_v = 0.1 and \
+         0.5: the series (lines) and the SPH column's row means (circles).",
+    )
+}
