@@ -21,8 +21,9 @@
 //!   over-resist there).
 //!
 //! - The skeleton at each water particle: the solid density (1 − n_i) ρs (ρs the kernel-weighted
-//!   mean over the porous soil around it; infinite where any of it is held in place) and the
-//!   soil's predicted velocity v_s* (kernel-weighted mean).
+//!   mean over the porous soil around it; infinite where all of it is held in place, or where
+//!   the grains are only those of the walls) and the soil's predicted velocity v_s*
+//!   (kernel-weighted mean).
 //!
 //! The projection ([`crate::fluid::seepage`]) then gives, with the pressure, the water's velocity
 //! and the skeleton's velocity at every water particle; the skeleton's correction there,
@@ -172,7 +173,7 @@ impl Coupling {
         time: f64,
     ) -> (f64, f64, f64, Vector2<f64>) {
         let (mut solid, mut weight, mut k0, mut n0, mut rho_s) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        let (mut velocity, mut held) = (Vector2::zeros(), false);
+        let (mut velocity, mut all_held) = (Vector2::zeros(), true);
         for &s in near_soil {
             let s = s as usize;
             let Some(p) = self.pores[soil.material[s] as usize] else {
@@ -185,7 +186,7 @@ impl Coupling {
             n0 += w * p.porosity;
             rho_s += w * p.grain_density;
             velocity += soil.velocity[s] * w;
-            held |= w > 0.0 && soil.held_until[s] > time;
+            all_held &= w == 0.0 || soil.held_until[s] > time;
         }
         for &b in near_walls {
             let b = b as usize;
@@ -193,11 +194,15 @@ impl Coupling {
             solid += wall_solid * self.kernel.w((x - walls.position[b]).norm());
         }
         let n = (1.0 - solid / self.full_support).clamp(MIN_POROSITY, 1.0);
-        if weight == 0.0 || n == 1.0 {
+        if n == 1.0 {
             return (n, 0.0, 0.0, Vector2::zeros());
         }
+        if weight == 0.0 {
+            // grains only in the walls beside it: fixed solid, no drag
+            return (n, 0.0, f64::INFINITY, Vector2::zeros());
+        }
         let drag = self.unit_weight * n * n / kozeny_carman(k0 / weight, n0 / weight, n);
-        if held {
+        if all_held {
             return (n, drag, f64::INFINITY, Vector2::zeros());
         }
         (n, drag, (1.0 - n) * rho_s / weight, velocity / weight)

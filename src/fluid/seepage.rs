@@ -104,7 +104,8 @@ impl Response {
         }
         let beta = drag * dt / (n * rho0);
         let step = dt / (n * rho0);
-        if solid_density.is_infinite() {
+        if solid_density.is_infinite() || solid_density <= 0.0 {
+            // held in place (or no grains of its own to move: fixed)
             let relief = 1.0 / (1.0 + beta);
             return Response {
                 mobility: n * relief / rho0,

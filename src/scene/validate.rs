@@ -112,6 +112,13 @@ fn check_loads(scene: &Scene) -> Check {
         if scene.case.soil.is_empty() {
             return fail(key("kind"), "a surface load needs soil in the scene");
         }
+        let g = &scene.case.physics.gravity;
+        if g.len() == 2 && (g[0] != 0.0 || g[1] >= 0.0) {
+            return fail(
+                key("kind"),
+                "a surface load acts on the top of each lattice column: it needs gravity along −y",
+            );
+        }
     }
     Ok(())
 }
