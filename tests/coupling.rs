@@ -43,7 +43,7 @@ fn pore_water_is_laid_in_the_sand_with_the_saturated_mass() {
 }
 
 /// The held submerged layer at conductivity `k` after 0.5 s: the largest |p − γw d| below the
-/// top three layers over γw D, the largest speed, the largest |ρ/ρ0 − 1| (the volume fractions'
+/// top three layers over γw D (of the water and of the pore pressure the sand carries), the largest speed, the largest |ρ/ρ0 − 1| (the volume fractions'
 /// sum less 1) of the pore water, the smallest stable step, and whether every particle stayed.
 fn submerged_layer(k: f64) -> (f64, f64, f64, f64, bool) {
     let set = format!("material.0.hydraulic_conductivity={k}");
@@ -63,6 +63,13 @@ fn submerged_layer(k: f64) -> (f64, f64, f64, f64, bool) {
         .map(|(rho, _)| (rho / 1000.0 - 1.0).abs())
         .fold(0.0, f64::max);
     let speed = common::max_speed(&w.velocity);
+    // the pore pressure the sand particles carry (their output field) is the water's
+    let s = &sim.soil;
+    let soil_worst = (s.position.iter().zip(&s.pore_pressure))
+        .filter(|(x, _)| x.y < 0.2 - 2.5 * dx)
+        .map(|(x, p)| (p - GAMMA_W * (top - x.y)).abs())
+        .fold(0.0, f64::max);
+    let worst = worst.max(soil_worst);
     let p_err = worst / (GAMMA_W * 0.4);
     println!(
         "submerged layer k = {k}: |p − γw d| ≤ {p_err:.4} γw D, speed ≤ {speed:.2e} m/s, \

@@ -53,8 +53,10 @@ pub struct Coupling {
     cell: f64,
     /// Pore constants of each material (`None` for a dry one).
     pores: Vec<Option<Pores>>,
-    /// γw = ρw |g| (N/m³).
+    /// γw = ρw |g| (N/m³), ρw and g.
     unit_weight: f64,
+    rho_w: f64,
+    gravity: Vector2<f64>,
     /// What the soil gives the water this step.
     pub skeleton: Skeleton,
     /// The water around each soil particle at the last update, with the kernel values.
@@ -97,6 +99,8 @@ impl Coupling {
             cell: dx * dx,
             pores,
             unit_weight: scene.case.water_material.density * (g[0] * g[0] + g[1] * g[1]).sqrt(),
+            rho_w: scene.case.water_material.density,
+            gravity: Vector2::new(g[0], g[1]),
             skeleton: Skeleton::default(),
             water_of_soil: Vec::new(),
             seconds: 0.0,
@@ -206,6 +210,27 @@ impl Coupling {
             return (n, drag, f64::INFINITY, Vector2::zeros());
         }
         (n, drag, (1.0 - n) * rho_s / weight, velocity / weight)
+    }
+
+    /// Sets every porous soil particle's pore pressure to the kernel mean of the water's
+    /// pressure beyond hydrostatic around it, p − ρw g·x, plus its own hydrostatic part (so a
+    /// hydrostatic field reads exactly also beside a floor).
+    pub fn pore_pressure_of_soil(&self, soil: &mut SoilSet<2>, water: &FluidSet<2>) {
+        let beyond =
+            |i: usize| water.pressure[i] - self.rho_w * self.gravity.dot(&water.position[i]);
+        for (s, near) in self.water_of_soil.iter().enumerate() {
+            if self.pores[soil.material[s] as usize].is_none() {
+                continue;
+            }
+            let (sum, weight) = (near.iter()).fold((0.0, 0.0), |(a, b), &(i, w)| {
+                (a + beyond(i as usize) * w, b + w)
+            });
+            soil.pore_pressure[s] = if weight > 0.0 {
+                sum / weight + self.rho_w * self.gravity.dot(&soil.position[s])
+            } else {
+                0.0
+            };
+        }
     }
 
     /// Carries the projection's correction of the skeleton's velocity at the water particles

@@ -367,6 +367,7 @@ impl Simulation {
         if let Some(coupling) = self.coupling.as_mut() {
             let at_water = (&fluid.skeleton_velocity[..], &self.water.porosity[..]);
             coupling.correct_soil(&mut self.soil, at_water, self.time);
+            coupling.pore_pressure_of_soil(&mut self.soil, &self.water);
         }
         Ok(())
     }

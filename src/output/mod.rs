@@ -61,5 +61,8 @@ pub fn soil_scalar(soil: &SoilSet<2>, field: SoilField, i: usize) -> f64 {
         SoilField::Density => soil.density[i],
         SoilField::VelocityX => soil.velocity[i].x,
         SoilField::VelocityY => soil.velocity[i].y,
+        SoilField::PorePressure => soil.pore_pressure[i],
+        SoilField::TotalStressXx => s[(0, 0)] - soil.pore_pressure[i],
+        SoilField::TotalStressYy => s[(1, 1)] - soil.pore_pressure[i],
     }
 }

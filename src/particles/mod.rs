@@ -27,6 +27,9 @@ pub struct SoilSet<const D: usize> {
     pub held_until: Vec<f64>,
     /// Whether pore water was laid on the particle's cell (saturated porous soil).
     pub saturated: Vec<bool>,
+    /// The pore water's pressure at the particle (Pa; kernel mean over the water around it, set
+    /// by the coupling each step; 0 in dry soil).
+    pub pore_pressure: Vec<f64>,
     pub id: Vec<u32>,
 }
 
@@ -174,6 +177,7 @@ pub fn build_soil(scene: &Scene) -> (SoilSet<2>, Claimed) {
             }
             soil.held_until.push(body.held_until());
             soil.saturated.push(false);
+            soil.pore_pressure.push(0.0);
             let x = vec2(cell_centre(i, j, dx));
             soil.id.push(soil.position.len() as u32);
             soil.position.push(x);

@@ -612,7 +612,8 @@ pub enum ProbeSpec {
 }
 
 /// A scalar point field of the soil set, by the name written into VTU files and probe headers.
-/// Stresses are tension positive.
+/// Stresses are tension positive; `stress_*` is the effective stress σ' (all of it in dry soil),
+/// `total_stress_*` is σ' − p I with p the pore pressure.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SoilField {
@@ -628,11 +629,15 @@ pub enum SoilField {
     Density,
     VelocityX,
     VelocityY,
+    /// The pore water's pressure at the particle (Pa, compression positive; 0 in dry soil).
+    PorePressure,
+    TotalStressXx,
+    TotalStressYy,
 }
 
 impl SoilField {
     /// Every soil field, in the order written to a frame.
-    pub const ALL: [SoilField; 10] = [
+    pub const ALL: [SoilField; 13] = [
         SoilField::StressXx,
         SoilField::StressYy,
         SoilField::StressXy,
@@ -643,6 +648,9 @@ impl SoilField {
         SoilField::Density,
         SoilField::VelocityX,
         SoilField::VelocityY,
+        SoilField::PorePressure,
+        SoilField::TotalStressXx,
+        SoilField::TotalStressYy,
     ];
 
     /// The field's name in case files, frames and probe headers.
@@ -658,6 +666,9 @@ impl SoilField {
             SoilField::Density => "density",
             SoilField::VelocityX => "velocity_x",
             SoilField::VelocityY => "velocity_y",
+            SoilField::PorePressure => "pore_pressure",
+            SoilField::TotalStressXx => "total_stress_xx",
+            SoilField::TotalStressYy => "total_stress_yy",
         }
     }
 
