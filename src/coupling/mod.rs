@@ -61,6 +61,8 @@ pub struct Coupling {
     pub skeleton: Skeleton,
     /// The water around each soil particle at the last update, with the kernel values.
     water_of_soil: Vec<Vec<(u32, f64)>>,
+    /// The cell grid of the (fixed) wall particles.
+    wall_grid: CellGrid<2>,
     /// Wall-clock seconds spent here.
     pub seconds: f64,
 }
@@ -103,6 +105,7 @@ impl Coupling {
             gravity: Vector2::new(g[0], g[1]),
             skeleton: Skeleton::default(),
             water_of_soil: Vec::new(),
+            wall_grid: CellGrid::new(&walls.position, radius),
             seconds: 0.0,
         })
     }
@@ -122,9 +125,13 @@ impl Coupling {
         let soil_grid = CellGrid::new(&soil.position, radius);
         let by_soil =
             NeighbourList::build(&water.position, &soil_grid, &soil.position, radius, false);
-        let wall_grid = CellGrid::new(&walls.position, radius);
-        let by_wall =
-            NeighbourList::build(&water.position, &wall_grid, &walls.position, radius, false);
+        let by_wall = NeighbourList::build(
+            &water.position,
+            &self.wall_grid,
+            &walls.position,
+            radius,
+            false,
+        );
         let this = &*self;
         let at_water: Vec<(f64, f64, f64, Vector2<f64>)> = (0..water.len())
             .into_par_iter()
@@ -145,23 +152,16 @@ impl Coupling {
             solid_density: at_water.iter().map(|a| a.2).collect(),
             velocity: at_water.iter().map(|a| a.3).collect(),
         };
-        let water_grid = CellGrid::new(&water.position, radius);
-        let by_water =
-            NeighbourList::build(&soil.position, &water_grid, &water.position, radius, false);
-        let kernel = &self.kernel;
-        self.water_of_soil = (0..soil.len())
-            .into_par_iter()
-            .map(|s| {
-                (by_water.of(s).iter())
-                    .map(|&i| {
-                        (
-                            i,
-                            kernel.w((soil.position[s] - water.position[i as usize]).norm()),
-                        )
-                    })
-                    .collect()
-            })
-            .collect();
+        // the soil's water neighbours: the same pairs, gathered per soil particle
+        self.water_of_soil = vec![Vec::new(); soil.len()];
+        for i in 0..water.len() {
+            for &s in by_soil.of(i) {
+                let w = self
+                    .kernel
+                    .w((soil.position[s as usize] - water.position[i]).norm());
+                self.water_of_soil[s as usize].push((i as u32, w));
+            }
+        }
         self.seconds += t0.elapsed().as_secs_f64();
     }
 

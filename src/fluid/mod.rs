@@ -474,13 +474,19 @@ struct StepData<'a> {
     /// Who takes the walls' push-back (when its pressure is positive), see [`walls`].
     pushed_back: Vec<bool>,
     /// Every water particle's response to the pressure with the drag and the skeleton
-    /// ([`seepage`]), and its mobility over Δt M_i/Δt (1/ρ0 in free water).
+    /// ([`seepage`]; its mobility over Δt M_i/Δt is 1/ρ0 in free water).
     response: Vec<seepage::Response>,
-    mobility: Vec<f64>,
-    /// The skeleton's predicted velocity at every water particle (0 in free water).
-    skeleton_velocity: Vec<Vector2<f64>>,
+    /// The skeleton's predicted velocity at every water particle (none in free water).
+    skeleton_velocity: Option<&'a [Vector2<f64>]>,
     g: Vector2<f64>,
     dt: f64,
+}
+
+impl StepData<'_> {
+    /// The skeleton's predicted velocity at water particle i (0 in free water).
+    fn skeleton_velocity(&self, i: usize) -> Vector2<f64> {
+        self.skeleton_velocity.map_or_else(Vector2::zeros, |v| v[i])
+    }
 }
 
 /// The predictor's result: v* and |a| of the explicit (body force and viscous) acceleration of
@@ -620,11 +626,7 @@ impl FluidStage {
         );
         self.record_density_error(&marks, &water.density);
         let response = seepage::responses(&water.porosity, skeleton, self.rest_density, dt);
-        let mobility = response.iter().map(|r| r.mobility).collect();
-        let skeleton_velocity = skeleton.map_or_else(
-            || vec![Vector2::zeros(); water.len()],
-            |s| s.velocity.clone(),
-        );
+        let skeleton_velocity = skeleton.map(|s| &s.velocity[..]);
         let step = StepData {
             walls,
             hood,
@@ -632,7 +634,6 @@ impl FluidStage {
             near_surface: marks.near_surface,
             pushed_back,
             response,
-            mobility,
             skeleton_velocity,
             g: *g,
             dt,
@@ -670,8 +671,8 @@ impl FluidStage {
     /// water node j, w_ij = V_i V_j 2 c_ij with c_ij the harmonic mean of the mobilities over
     /// Δt ([`seepage`]): 2 V²/ρ0 in free water.
     fn pair_weight(step: &StepData, i: usize, j: usize) -> f64 {
-        let (v, c) = (&step.hood.volume, &step.mobility);
-        v[i] * v[j] * 2.0 * seepage::harmonic_mean(c[i], c[j])
+        let (v, r) = (&step.hood.volume, &step.response);
+        v[i] * v[j] * 2.0 * seepage::harmonic_mean(r[i].mobility, r[j].mobility)
     }
 
     /// Phase 2: the free surface and the roles of the nodes ([`free_surface`]): a water particle
@@ -856,13 +857,13 @@ impl FluidStage {
         let flux: Vec<Vector2<f64>> = (0..nw)
             .map(|j| {
                 let r = &step.response[j];
-                v_star[j] * r.flux_w + step.skeleton_velocity[j] * r.flux_s
+                v_star[j] * r.flux_w + step.skeleton_velocity(j) * r.flux_s
                     - g * (r.mobility * dt * rho0)
             })
             .collect();
         let u_of = |j: usize| {
             if j < nw {
-                flux[j] / step.mobility[j]
+                flux[j] / step.response[j].mobility
             } else {
                 Vector2::zeros()
             }
@@ -879,7 +880,8 @@ impl FluidStage {
                     let flux_j = if j < nw {
                         hydrostatic +=
                             Self::pair_weight(step, i, j) * pk.f * rho0 * g.dot(&pk.x_ij);
-                        u_of(j) * seepage::harmonic_mean(step.mobility[i], step.mobility[j])
+                        let (m_i, m_j) = (step.response[i].mobility, step.response[j].mobility);
+                        u_of(j) * seepage::harmonic_mean(m_i, m_j)
                     } else {
                         Vector2::zeros()
                     };
@@ -889,7 +891,7 @@ impl FluidStage {
                 if gamma > 0.0 {
                     // in soil weighted by n_i/(1 + β_i) = ρ0 M_i/Δt, so that a volume error
                     // asks for the pressure it would in free water (see `seepage`)
-                    let relaxation = gamma * rho0 * step.mobility[i];
+                    let relaxation = gamma * rho0 * step.response[i].mobility;
                     s += relaxation * (rho0 - density[i]) / (rho0 * dt * relaxation_dt);
                 }
                 -vol[i] * s - hydrostatic
@@ -924,7 +926,7 @@ impl FluidStage {
             &water.pressure,
             &step.hood.geometry,
             &step.hood.volume,
-            &step.mobility,
+            |i| step.response[i].mobility,
         );
         Ok(system)
     }
@@ -1023,7 +1025,7 @@ impl FluidStage {
             .into_par_iter()
             .map(|i| {
                 let grad_p = this.pressure_gradient(step, node_pressure, i);
-                let (r, v_s) = (&step.response[i], &step.skeleton_velocity[i]);
+                let (r, v_s) = (&step.response[i], step.skeleton_velocity(i));
                 let v_star = &prediction.v_star[i];
                 let mut v = v_star * r.water_w + v_s * r.water_s - grad_p * r.water_p;
                 let solid = v_star * r.solid_w + v_s * r.solid_s - grad_p * r.solid_p;

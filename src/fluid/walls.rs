@@ -138,12 +138,12 @@ pub(super) fn add_push_back_diagonal(
     pressure: &[f64],
     geometry: &[Geometry],
     volume: &[f64],
-    mobility: &[f64],
+    mobility: impl Fn(usize) -> f64,
 ) {
     for (k, &n) in system.node_of_unknown.iter().enumerate() {
         let i = n as usize;
         if pushed_back[i] && pressure[i] >= 0.0 {
-            let diagonal = volume[i] * 2.0 * geometry[i].grad_c_plain.norm_squared() * mobility[i];
+            let diagonal = volume[i] * 2.0 * geometry[i].grad_c_plain.norm_squared() * mobility(i);
             system.matrix.add_to_diagonal(k, diagonal);
         }
     }
