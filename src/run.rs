@@ -1,6 +1,6 @@
 //! Running a case: the time loop with frames, probes, progress and `summary.json`.
 
-use crate::integrate::{Breakdown, RampReport, Simulation, StageTimers};
+use crate::integrate::{Breakdown, RampReport, Simulation, StageTimers, StepLimit};
 use crate::output::probes::ProbeWriters;
 use crate::output::progress::Progress;
 use crate::output::vtk::{self, Series};
@@ -63,6 +63,12 @@ pub struct Summary {
     pub wall_time_s: f64,
     pub dt_min_s: f64,
     pub dt_max_s: f64,
+    /// The limit that set the stable time step on most steps (soil_wave_speed,
+    /// soil_acceleration, water_speed, water_acceleration, water_viscosity; empty when none
+    /// did), and the steps each one set (steps shortened to land on an output time count for
+    /// none).
+    pub time_step_limit: String,
+    pub time_step_limit_steps: std::collections::BTreeMap<&'static str, u64>,
     pub stage_wall_time_s: StageWallTime,
     /// The soil stage split as the benchmark reports it.
     pub soil_stage_detail_s: StageTimers,
@@ -148,6 +154,13 @@ fn summarise(
             0.0
         },
         dt_max_s: sim.dt_max,
+        time_step_limit: (StepLimit::ALL.iter().zip(&sim.steps_by_limit))
+            .filter(|(_, &n)| n > 0)
+            .max_by_key(|(_, &n)| n)
+            .map_or(String::new(), |(l, _)| l.name().to_string()),
+        time_step_limit_steps: (StepLimit::ALL.iter().zip(&sim.steps_by_limit))
+            .map(|(l, &n)| (l.name(), n))
+            .collect(),
         stage_wall_time_s: StageWallTime {
             neighbours: t.neighbours,
             soil: t.soil_strain_stress + t.soil_momentum + t.integrate,

@@ -240,18 +240,89 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
             "`initial_stress.kind`: must be \"geostatic\" for porous soil under water",
         ),
         (
-            // no-slip walls beside saturated soil that may move are not supported yet
+            // a no-slip side wall beside saturated soil that may move is not supported yet
             "no_slip_beside_saturated_soil",
+            replace("normal = [0.0, 1.0]", "normal = [1.0, 0.0]")
+                .replacen(
+                    "density = 2000.0",
+                    "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
+                    1,
+                )
+                .replace(
+                    "[[wall]]",
+                    "[initial_stress]\nkind = \"geostatic\"\n[[water]]\nshape = \"rectangle\"\n\
+                 min = [0.0, 0.0]\nmax = [0.5, 0.6]\n[[wall]]",
+                ),
+            "`wall`: the no-slip wall at",
+        ),
+        (
+            // a phreatic surface must be a polyline y(x)
+            "phreatic_not_a_function_of_x",
             replace(
                 "density = 2000.0",
                 "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
             )
             .replace(
                 "[[wall]]",
-                "[initial_stress]\nkind = \"geostatic\"\n[[water]]\nshape = \"rectangle\"\n\
-                 min = [0.0, 0.0]\nmax = [0.5, 0.6]\n[[wall]]",
+                "[initial_stress]\nkind = \"geostatic\"\n[[water]]\nshape = \"phreatic\"\n\
+                 surface = [[0.3, 0.2], [0.1, 0.3]]\n[[wall]]",
             ),
-            "`wall`: the no-slip wall at",
+            "`water.0.surface`: must be at least two finite points",
+        ),
+        (
+            // ... over the porous soil
+            "phreatic_outside_the_soil",
+            replace(
+                "density = 2000.0",
+                "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
+            )
+            .replace(
+                "[[wall]]",
+                "[initial_stress]\nkind = \"geostatic\"\n[[water]]\nshape = \"phreatic\"\n\
+                 surface = [[2.0, 0.2], [3.0, 0.3]]\n[[wall]]",
+            ),
+            "`water.0.surface`: spans x = 2 to 3 m, outside the porous soil",
+        ),
+        (
+            // ... with some of it below
+            "phreatic_below_the_soil",
+            replace(
+                "density = 2000.0",
+                "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
+            )
+            .replace(
+                "[[wall]]",
+                "[initial_stress]\nkind = \"geostatic\"\n[[water]]\nshape = \"phreatic\"\n\
+                 surface = [[0.0, -0.1], [0.5, -0.1]]\n[[wall]]",
+            ),
+            "`water.0.surface`: lies below all the porous soil",
+        ),
+        (
+            // ... of porous soil
+            "phreatic_without_porous_soil",
+            GOOD.replace(
+                "[[wall]]",
+                "[[water]]\nshape = \"phreatic\"\nsurface = [[0.0, 0.3], [0.5, 0.3]]\n[[wall]]",
+            ),
+            "`water.0.shape`: a phreatic surface needs porous soil to saturate",
+        ),
+        (
+            "discharge_segment_too_short",
+            GOOD.replace(
+                "[[wall]]",
+                "[[water]]\nshape = \"rectangle\"\nmin = [0.6, 0.0]\nmax = [0.9, 0.3]\n\
+                 [[probe]]\nkind = \"discharge\"\nname = \"q\"\nfrom = [0.7, 0.1]\n\
+                 to = [0.75, 0.1]\n[[wall]]",
+            ),
+            "`probe.0.to`: the segment is",
+        ),
+        (
+            "hydrostatic_level_not_finite",
+            replace(
+                "[[material]]",
+                "[physics]\nhydrostatic_level = nan\n[[material]]",
+            ),
+            "`physics.hydrostatic_level`: must be a finite height",
         ),
         (
             "syntax_line_column",

@@ -11,7 +11,9 @@
 
 mod common;
 
-use geosph::integrate::Simulation;
+use geosph::integrate::{Simulation, StepLimit};
+use geosph::output::probes;
+use nalgebra::Vector2;
 
 /// Runs `sim` to `t_end`; false when the run stopped itself.
 fn run_to(sim: &mut Simulation, t_end: f64) -> bool {
@@ -69,7 +71,13 @@ fn submerged_layer(k: f64) -> (f64, f64, f64, f64, bool) {
         .filter(|(x, _)| x.y < 0.2 - 2.5 * dx)
         .map(|(x, p)| (p - GAMMA_W * (top - x.y)).abs())
         .fold(0.0, f64::max);
-    let worst = worst.max(soil_worst);
+    // hydrostatic below the initial water's top (the default still water level): no excess
+    let excess = s
+        .excess_pore_pressure
+        .iter()
+        .map(|e| e.abs())
+        .fold(0.0, f64::max);
+    let worst = worst.max(soil_worst).max(excess);
     let p_err = worst / (GAMMA_W * 0.4);
     println!(
         "submerged layer k = {k}: |p − γw d| ≤ {p_err:.4} γw D, speed ≤ {speed:.2e} m/s, \
@@ -107,7 +115,7 @@ fn held_submerged_layer_keeps_hydrostatic_pore_pressure_whatever_the_conductivit
 /// from the walls, whose hydrostatic mirror slows the seepage beside them), the hydraulic
 /// gradient i = 1 + (dp/dz)/γw from a least-squares line through the window's pore pressures,
 /// and Δh/L from the water level (L = 0.4 m of sand, Δh from the surface to its open base).
-fn darcy_column(k: f64) -> (f64, f64, f64) {
+fn darcy_column(k: f64) -> (f64, f64, f64, f64) {
     let set = format!("material.0.hydraulic_conductivity={k}");
     let mut sim = Simulation::new(common::shipped("darcy_column", &[&set])).unwrap();
     assert!(run_to(&mut sim, 0.1), "the Darcy column stopped itself");
@@ -133,22 +141,30 @@ fn darcy_column(k: f64) -> (f64, f64, f64) {
     // the surface is half a spacing above the top particle of the ponded water
     let top = w.position.iter().map(|x| x.y).fold(f64::MIN, f64::max);
     let head_ratio = (top + 0.5 * sim.spacing() - 0.3) / 0.4;
+    // the case's discharge probe: the line y = 0.5 from x = 0.15 to 0.05, normal down
+    let (from, to) = (Vector2::new(0.15, 0.5), Vector2::new(0.05, 0.5));
+    let probe = probes::discharge(w, &from, &to, sim.kernel.h) / 0.1;
     println!(
-        "Darcy column k = {k}: q = {q:.4e} m/s, k i = {:.4e} (i = {gradient:.4}), \
-         k Δh/L = {:.4e}",
+        "Darcy column k = {k}: q = {q:.4e} m/s (probe {probe:.4e}), k i = {:.4e} \
+         (i = {gradient:.4}), k Δh/L = {:.4e}",
         k * gradient,
         k * head_ratio
     );
-    (q, gradient, head_ratio)
+    (q, probe, gradient, head_ratio)
 }
 
 #[test]
 fn darcy_discharge_through_held_sand_is_k_times_the_gradient() {
     for k in [1e-2, 1e-3] {
-        let (q, i, head_ratio) = darcy_column(k);
+        let (q, probe, i, head_ratio) = darcy_column(k);
         assert!(
             (q / (k * i) - 1.0).abs() < 0.03,
             "k = {k}: q {q} vs k i {}",
+            k * i
+        );
+        assert!(
+            (probe / (k * i) - 1.0).abs() < 0.03,
+            "k = {k}: the discharge probe reads {probe} m/s vs k i {}",
             k * i
         );
         assert!(
@@ -174,6 +190,28 @@ fn a_scene_builds_the_coupling_only_with_water_in_porous_soil() {
         .count();
     assert!(beside > 0 && beside < walls.len());
     assert!(walls.porosity.iter().all(|&n| n == 1.0 || n == 0.4));
+}
+
+/// The limit that sets the step: the soil's wave speed in a coupled column whose soil moves
+/// (never the conductivity), the water's own limits where the soil is held.
+#[test]
+fn the_time_step_is_set_by_the_soil_or_by_the_water_never_by_the_drag() {
+    let steps_of = |name: &str, sets: &[&str]| {
+        let mut sim = Simulation::new(common::shipped(name, sets)).unwrap();
+        for _ in 0..10 {
+            sim.step(f64::INFINITY).unwrap();
+        }
+        sim.steps_by_limit
+    };
+    let index = |l: StepLimit| l as usize;
+    let moving = steps_of("terzaghi_consolidation", &["material.0.hydraulic_conductivity=1e-7"]);
+    assert_eq!(moving[index(StepLimit::SoilWaveSpeed)], 10, "{moving:?}");
+    let held = steps_of("darcy_column", &[]);
+    let by_water: u64 = [StepLimit::WaterSpeed, StepLimit::WaterAcceleration]
+        .iter()
+        .map(|&l| held[index(l)])
+        .sum();
+    assert_eq!(by_water, 10, "{held:?}");
 }
 
 /// The submerged layer with its sand free to move, at conductivity `k`, after 0.5 s: the
@@ -264,10 +302,26 @@ fn terzaghi_column_takes_the_load_in_its_pore_water_at_the_soils_time_step() {
             .map(|&i| w.pressure[i] - GAMMA_W * (surface - w.position[i].y))
             .sum::<f64>()
             / mid.len() as f64;
+        let s = &sim.soil;
+        let soil_mid: Vec<usize> = (0..s.len())
+            .filter(|&i| (s.position[i].y - 0.5).abs() < 0.011)
+            .collect();
+        let soil_excess = (soil_mid.iter())
+            .map(|&i| s.excess_pore_pressure[i])
+            .sum::<f64>()
+            / soil_mid.len() as f64;
         println!(
-            "Terzaghi k = {k}: mid-depth excess pore pressure {:.4} Δσ, dt_min {:.3e} s",
+            "Terzaghi k = {k}: mid-depth excess pore pressure {:.4} Δσ (the soil's field \
+             {:.4}), dt_min {:.3e} s",
             excess / 5e4,
+            soil_excess / 5e4,
             sim.dt_min
+        );
+        // the soil's output field reads the water's excess (the still water level it measures
+        // from is the top particle's centre, half a spacing below this surface: 98 Pa)
+        assert!(
+            (soil_excess - excess).abs() < 0.01 * 5e4,
+            "k = {k}: the soil's excess_pore_pressure {soil_excess} Pa vs the water's {excess}"
         );
         if k == 1e-3 {
             assert!(
@@ -282,4 +336,26 @@ fn terzaghi_column_takes_the_load_in_its_pore_water_at_the_soils_time_step() {
         steps.iter().all(|dt| (dt / steps[0] - 1.0).abs() < 0.1),
         "steps {steps:?}"
     );
+}
+
+/// A phreatic surface seeds pore water on the porous cells below it only, and the geostatic
+/// start gives the skeleton its dry weight above the surface and its buoyant weight below
+/// (the sand of `submerged_layer` with no free water, the surface at half its depth; with the
+/// buoyancy applied above the surface too, σ'_v at the floor would be 0.23 of it off).
+#[test]
+fn a_phreatic_surface_saturates_the_soil_below_it() {
+    let sets = ["water=[{shape=\"phreatic\",surface=[[0.0,0.1],[0.4,0.1]]}]"];
+    let sim = Simulation::new(common::shipped("submerged_layer", &sets)).unwrap();
+    let (s, w) = (&sim.soil, &sim.water);
+    assert_eq!(w.len(), 100, "pore water on the five rows below y = 0.1 m");
+    assert!(w.porosity.iter().all(|&n| n == 0.4));
+    for i in 0..s.len() {
+        assert_eq!(s.saturated[i], s.position[i].y < 0.1, "{:?}", s.position[i]);
+    }
+    let (dry, buoyant) = (0.6 * 2650.0 * 9.81, 0.6 * 1650.0 * 9.81);
+    let geostatic = |y: f64| (0.2 - y.max(0.1)) * dry + (0.1 - y).max(0.0) * buoyant;
+    let worst = (0..s.len())
+        .map(|i| (-s.stress[i][(1, 1)] - geostatic(s.position[i].y)).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9 * geostatic(0.0), "σ'_v off by {worst} Pa");
 }

@@ -57,6 +57,9 @@ pub struct Coupling {
     unit_weight: f64,
     rho_w: f64,
     gravity: Vector2<f64>,
+    /// g·x on the still water level (`physics.hydrostatic_level`): the hydrostatic pressure
+    /// is ρw (g·x − g·x_level) below it.
+    level_potential: f64,
     /// What the soil gives the water this step.
     pub skeleton: Skeleton,
     /// The water around each soil particle at the last update, with the kernel values.
@@ -95,6 +98,12 @@ impl Coupling {
                 }
             });
         }
+        let gravity = Vector2::new(g[0], g[1]);
+        let up = -gravity.normalize();
+        // by default the top water particle's centre, where the pressure solve puts p = 0
+        let level = (scene.case.physics.hydrostatic_level).unwrap_or_else(|| {
+            (water.position.iter().map(|x| x.dot(&up))).fold(f64::MIN, f64::max)
+        });
         Some(Coupling {
             kernel,
             full_support: kernel.lattice_sum(dx) * dx * dx,
@@ -102,7 +111,8 @@ impl Coupling {
             pores,
             unit_weight: scene.case.water_material.density * (g[0] * g[0] + g[1] * g[1]).sqrt(),
             rho_w: scene.case.water_material.density,
-            gravity: Vector2::new(g[0], g[1]),
+            gravity,
+            level_potential: -gravity.norm() * level,
             skeleton: Skeleton::default(),
             water_of_soil: Vec::new(),
             wall_grid: CellGrid::new(&walls.position, radius),
@@ -214,7 +224,9 @@ impl Coupling {
 
     /// Sets every porous soil particle's pore pressure to the kernel mean of the water's
     /// pressure beyond hydrostatic around it, p − ρw g·x, plus its own hydrostatic part (so a
-    /// hydrostatic field reads exactly also beside a floor).
+    /// hydrostatic field reads exactly also beside a floor; not below 0 where less than half
+    /// its support holds water), and its excess pore pressure p − ρw max(0, g·x − g·x_level)
+    /// over the still water level.
     pub fn pore_pressure_of_soil(&self, soil: &mut SoilSet<2>, water: &FluidSet<2>) {
         let beyond =
             |i: usize| water.pressure[i] - self.rho_w * self.gravity.dot(&water.position[i]);
@@ -225,10 +237,19 @@ impl Coupling {
             let (sum, weight) = (near.iter()).fold((0.0, 0.0), |(a, b), &(i, w)| {
                 (a + beyond(i as usize) * w, b + w)
             });
-            soil.pore_pressure[s] = if weight > 0.0 {
-                sum / weight + self.rho_w * self.gravity.dot(&soil.position[s])
+            let potential = self.gravity.dot(&soil.position[s]);
+            let hydrostatic = self.rho_w * (potential - self.level_potential).max(0.0);
+            // at the water's edge (less than half the support in water: soil above a water
+            // table) the extrapolated hydrostatic part would read suction the water lacks
+            let edge = weight * self.cell < 0.5 * self.full_support;
+            (soil.pore_pressure[s], soil.excess_pore_pressure[s]) = if weight > 0.0 {
+                let mut p = sum / weight + self.rho_w * potential;
+                if edge {
+                    p = p.max(0.0);
+                }
+                (p, p - hydrostatic)
             } else {
-                0.0
+                (0.0, 0.0)
             };
         }
     }
@@ -265,15 +286,18 @@ impl Coupling {
     }
 }
 
-/// A no-slip wall particle within the support of saturated soil that is not held for the whole
-/// run (`end`), if there is one: such a wall is refused for now. The drag carries the pore
-/// water's tangential motion into the soil beside the wall, and the soil's no-slip condition
-/// then feeds a growing shear oscillation there (measured on the submerged layer with no-slip
-/// walls: the effective stress 2.2 γ' H off after 0.2 s, 0.06 with free-slip walls).
-pub fn no_slip_wall_beside_moving_saturated_soil(
+/// A no-slip side wall particle (any wall whose normal is not straight up, against gravity
+/// `g`) within the support of saturated soil that is not held for the whole run (`end`), if
+/// there is one: such a wall is refused for now. Measured on the submerged layer (elastic sand,
+/// k = 1e-3 m/s): free-slip walls keep |σ'_v − γ' z| within 0.061 γ' H over 0.5 s, a no-slip
+/// floor within 0.067 (0.068 at k = 1e-6), no-slip side walls drift to 0.128 and the full
+/// no-slip box grows to 2.2 γ' H by 0.2 s (the same box dry grows too, to 1.1 γ' H by 0.4 s:
+/// the corner of two no-slip walls is unstable in the soil itself, the coupling speeds it up).
+pub fn no_slip_side_wall_beside_moving_saturated_soil(
     soil: &SoilSet<2>,
     walls: &WallSet<2>,
     kernel: &Kernel<2>,
+    g: &Vector2<f64>,
     end: f64,
 ) -> Option<Vector2<f64>> {
     let moving: Vec<Vector2<f64>> = (0..soil.len())
@@ -283,9 +307,10 @@ pub fn no_slip_wall_beside_moving_saturated_soil(
     if moving.is_empty() {
         return None;
     }
+    let up = -g.normalize();
     let grid = CellGrid::new(&moving, kernel.support());
     (0..walls.len())
-        .filter(|&b| walls.slip[b] == Slip::NoSlip)
+        .filter(|&b| walls.slip[b] == Slip::NoSlip && walls.normal[b].dot(&up) < 1.0 - 1e-9)
         .find(|&b| {
             let mut near = false;
             grid.for_each_within(&moving, &walls.position[b], kernel.support(), |_| {

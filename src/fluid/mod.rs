@@ -221,9 +221,6 @@ pub struct FluidStage {
     pub wall_guard_hits: u64,
     /// What the position-based density constraint did over the run.
     pub correction: CorrectionStats,
-    /// The skeleton's velocity at every water particle after the last projection ([`seepage`];
-    /// 0 in free water and where the soil is held).
-    pub skeleton_velocity: Vec<Vector2<f64>>,
 }
 
 /// Kernel quantities of one water–node neighbour pair (i, j), computed once per step and read
@@ -561,7 +558,6 @@ impl FluidStage {
             density_error: density_error::DensityErrorStats::default(),
             wall_guard_hits: 0,
             correction: CorrectionStats::default(),
-            skeleton_velocity: Vec::new(),
         }
     }
 
@@ -576,27 +572,28 @@ impl FluidStage {
 
     /// The fluid's stable time step for CFL number `cfl` (see the module documentation).
     pub fn stable_dt(&self, water: &FluidSet<2>, cfl: f64, gravity: f64) -> f64 {
+        (self.step_limits(water, cfl, gravity).into_iter()).fold(f64::INFINITY, f64::min)
+    }
+
+    /// The three limits of [`FluidStage::stable_dt`]: CFL h/|v|_max, the acceleration limit
+    /// over max(|a|, g) and 0.125 h²/ν (infinite where a limit does not apply).
+    pub fn step_limits(&self, water: &FluidSet<2>, cfl: f64, gravity: f64) -> [f64; 3] {
         let h = self.kernel.h;
         let vmax = water.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        let mut dt = f64::INFINITY;
-        if vmax > 0.0 {
-            dt = dt.min(cfl * h / vmax);
-        }
         let a = self.max_acceleration.max(gravity);
-        if a > 0.0 {
-            dt = dt.min(ACCELERATION_FACTOR * (h / a).sqrt());
-        }
-        if self.viscosity > 0.0 {
-            dt = dt.min(0.125 * h * h / self.viscosity);
-        }
-        dt
+        let bound = |ok: bool, dt: f64| if ok { dt } else { f64::INFINITY };
+        [
+            bound(vmax > 0.0, cfl * h / vmax),
+            bound(a > 0.0, ACCELERATION_FACTOR * (h / a).sqrt()),
+            bound(self.viscosity > 0.0, 0.125 * h * h / self.viscosity),
+        ]
     }
 
     /// Advances the water by `dt` under gravity `g`; walls are fixed. `stable_dt` is the step
     /// the stability limits allow (`dt` is shorter when a step lands on an output time): the
     /// PPE's density term relaxes over it (see the module documentation). With a `skeleton`
     /// (soil around the water, [`seepage`]) the projection carries the drag and the soil's
-    /// response, and `skeleton_velocity` holds the soil's velocity at every water particle
+    /// response, and `water.skeleton_velocity` holds the soil's velocity at every water particle
     /// after it.
     pub fn step(
         &mut self,
@@ -1009,7 +1006,7 @@ impl FluidStage {
 
     /// Phases 5–7: v^{n+1} = v* − Δt ∇p/ρ0 (with the drag and the skeleton, [`seepage`]),
     /// x^{n+1} = x^n + Δt v^{n+1}, shifting and the no-penetration backstop; sets the water's
-    /// positions and velocities, `skeleton_velocity`, `max_acceleration` and
+    /// positions, velocities and skeleton velocities, `max_acceleration` and
     /// `wall_guard_hits`.
     fn correct(
         &mut self,
@@ -1041,12 +1038,14 @@ impl FluidStage {
             })
             .collect();
         let mut amax: f64 = 0.0;
-        self.skeleton_velocity.clear();
+        water.skeleton_velocity.clear();
         for (i, (x, v, solid, accel, hit)) in updated.into_iter().enumerate() {
             amax = amax.max(accel);
             water.position[i] = x;
             water.velocity[i] = v;
-            self.skeleton_velocity.push(solid);
+            if step.skeleton_velocity.is_some() {
+                water.skeleton_velocity.push(solid);
+            }
             self.wall_guard_hits += u64::from(hit);
         }
         self.max_acceleration = amax;

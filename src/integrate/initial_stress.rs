@@ -212,6 +212,7 @@ impl Simulation {
         self.steps = 0;
         self.dt_min = f64::INFINITY;
         self.dt_max = 0.0;
+        self.steps_by_limit = Default::default();
         let soil = &mut self.soil;
         soil.initial_position.clone_from(&soil.position);
         soil.velocity

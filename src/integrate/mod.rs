@@ -105,6 +105,8 @@ pub struct Simulation {
     pub steps: u64,
     pub dt_min: f64,
     pub dt_max: f64,
+    /// Steps whose (unshortened) time step each [`StepLimit`] set, in its order.
+    pub steps_by_limit: [u64; StepLimit::ALL.len()],
     pub timers: StageTimers,
     /// Velocity damping (1/s), non-zero only while gravity is ramped at the start.
     damping: f64,
@@ -126,6 +128,42 @@ pub struct Simulation {
     pub water_escape_speed_max: f64,
     /// Acceleration from the surface loads of each soil particle (empty without loads).
     load_acceleration: Vec<Vector2<f64>>,
+}
+
+/// What sets a step's stable time step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepLimit {
+    /// CFL h/(c + |v|) over the soil's elastic wave speed c.
+    SoilWaveSpeed,
+    /// 0.25 √(h/|a|) over the soil's (or, without water, any) acceleration.
+    SoilAcceleration,
+    /// CFL h/|v| over the water's speed.
+    WaterSpeed,
+    /// The water's acceleration limit.
+    WaterAcceleration,
+    /// 0.125 h²/ν, the water's viscous limit.
+    WaterViscosity,
+}
+
+impl StepLimit {
+    pub const ALL: [StepLimit; 5] = [
+        StepLimit::SoilWaveSpeed,
+        StepLimit::SoilAcceleration,
+        StepLimit::WaterSpeed,
+        StepLimit::WaterAcceleration,
+        StepLimit::WaterViscosity,
+    ];
+
+    /// The limit's name in `summary.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            StepLimit::SoilWaveSpeed => "soil_wave_speed",
+            StepLimit::SoilAcceleration => "soil_acceleration",
+            StepLimit::WaterSpeed => "water_speed",
+            StepLimit::WaterAcceleration => "water_acceleration",
+            StepLimit::WaterViscosity => "water_viscosity",
+        }
+    }
 }
 
 impl Simulation {
@@ -169,26 +207,27 @@ impl Simulation {
         });
         let coupling = Coupling::new(&scene, kernel, &soil, &water, &mut walls);
         let end = scene.case.time.end;
-        if let Some(x) =
-            coupling::no_slip_wall_beside_moving_saturated_soil(&soil, &walls, &kernel, end)
-        {
+        let g = &scene.case.physics.gravity;
+        let gravity = Vector2::new(g[0], g[1]);
+        if let Some(x) = coupling::no_slip_side_wall_beside_moving_saturated_soil(
+            &soil, &walls, &kernel, &gravity, end,
+        ) {
             return Err(CaseError::Invalid {
                 file: scene.path.clone(),
                 key: "wall".into(),
                 reason: format!(
                     "the no-slip wall at ({:.3}, {:.3}) m lies beside saturated soil that is free \
-                     to move: use slip = \"free_slip\" there, or hold the soil (a no-slip wall \
-                     beside moving saturated soil is not supported yet)",
+                     to move: use slip = \"free_slip\" there, or hold the soil (beside moving \
+                     saturated soil only a floor, its normal straight up, may be no-slip)",
                     x.x, x.y
                 ),
             });
         }
-        let g = &scene.case.physics.gravity;
         let bounds = particle_bounds(&soil, &water, &walls);
         let domain = domain_box(bounds, !walls.is_empty(), dx);
         let spray_bounds = spray_bounds(bounds, domain, !walls.is_empty());
         let mut sim = Simulation {
-            gravity: Vector2::new(g[0], g[1]),
+            gravity,
             scene,
             kernel,
             soil,
@@ -201,6 +240,7 @@ impl Simulation {
             steps: 0,
             dt_min: f64::INFINITY,
             dt_max: 0.0,
+            steps_by_limit: [0; StepLimit::ALL.len()],
             timers: StageTimers::default(),
             damping: 0.0,
             gravity_scale: 1.0,
@@ -228,9 +268,14 @@ impl Simulation {
     /// The stable time step: dt = CFL h/(c + |v|_max) and 0.25 √(h/|a|_max) for the soil, and the
     /// fluid stage's own limit (flow speed, acceleration, viscosity; no sound speed).
     pub fn stable_dt(&self) -> f64 {
+        self.step_limit().0
+    }
+
+    /// The stable time step and the limit that sets it (`None` when nothing limits it).
+    pub fn step_limit(&self) -> (f64, Option<StepLimit>) {
         let h = self.kernel.h;
         let cfl = self.scene.case.time.cfl;
-        let mut dt = f64::INFINITY;
+        let mut limits = Vec::with_capacity(5);
         let soil_moves = self.soil_moves();
         if let (Some(stage), true) = (&self.soil_stage, soil_moves) {
             let vmax = self
@@ -239,18 +284,25 @@ impl Simulation {
                 .iter()
                 .map(|v| v.norm())
                 .fold(0.0, f64::max);
-            dt = dt.min(cfl * h / (stage.max_wave_speed() + vmax));
+            let wave = cfl * h / (stage.max_wave_speed() + vmax);
+            limits.push((wave, StepLimit::SoilWaveSpeed));
         }
         if soil_moves || self.fluid_stage.is_none() {
             let a = self.max_acceleration.max(self.gravity.norm());
             if a > 0.0 {
-                dt = dt.min(0.25 * (h / a).sqrt());
+                limits.push((0.25 * (h / a).sqrt(), StepLimit::SoilAcceleration));
             }
         }
         if let Some(fluid) = &self.fluid_stage {
-            dt = dt.min(fluid.stable_dt(&self.water, cfl, self.gravity.norm()));
+            let [speed, accel, viscous] = fluid.step_limits(&self.water, cfl, self.gravity.norm());
+            limits.push((speed, StepLimit::WaterSpeed));
+            limits.push((accel, StepLimit::WaterAcceleration));
+            limits.push((viscous, StepLimit::WaterViscosity));
         }
-        dt
+        (limits.into_iter())
+            .filter(|(dt, _)| dt.is_finite())
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or((f64::INFINITY, None), |(dt, limit)| (dt, Some(limit)))
     }
 
     /// Rebuilds the neighbour lists of every relation present.
@@ -305,7 +357,7 @@ impl Simulation {
     /// which scales with 1/Δt for the divergence left from the last step, spike in the frame
     /// written at that time.
     pub fn step(&mut self, t_stop: f64) -> Result<f64, Breakdown> {
-        let stable = self.stable_dt();
+        let (stable, limit) = self.step_limit();
         let remaining = (t_stop - self.time).max(1e-300);
         // a step shortened to land on an output time does not count as the stable step
         let dt = if remaining <= stable {
@@ -336,6 +388,9 @@ impl Simulation {
         self.steps += 1;
         if dt == stable {
             self.dt_min = self.dt_min.min(dt);
+            if let Some(limit) = limit {
+                self.steps_by_limit[limit as usize] += 1;
+            }
         }
         self.dt_max = self.dt_max.max(dt);
         let check = self.check_state();
@@ -365,7 +420,7 @@ impl Simulation {
                 message: e.to_string(),
             })?;
         if let Some(coupling) = self.coupling.as_mut() {
-            let at_water = (&fluid.skeleton_velocity[..], &self.water.porosity[..]);
+            let at_water = (&self.water.skeleton_velocity[..], &self.water.porosity[..]);
             coupling.correct_soil(&mut self.soil, at_water, self.time);
             coupling.pore_pressure_of_soil(&mut self.soil, &self.water);
         }

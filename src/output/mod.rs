@@ -64,5 +64,12 @@ pub fn soil_scalar(soil: &SoilSet<2>, field: SoilField, i: usize) -> f64 {
         SoilField::PorePressure => soil.pore_pressure[i],
         SoilField::TotalStressXx => s[(0, 0)] - soil.pore_pressure[i],
         SoilField::TotalStressYy => s[(1, 1)] - soil.pore_pressure[i],
+        SoilField::TotalStressXy => s[(0, 1)],
+        SoilField::TotalStressZz => s[(2, 2)] - soil.pore_pressure[i],
+        SoilField::ExcessPorePressure => soil.excess_pore_pressure[i],
+        SoilField::Porosity => match soil.grain_density[i] {
+            rho_s if rho_s > 0.0 => 1.0 - soil.density[i] / rho_s,
+            _ => 0.0,
+        },
     }
 }

@@ -65,6 +65,31 @@ pub fn water_pressure(water: &FluidSet<2>, point: &Vector2<f64>, kernel: &Kernel
     average.mean().unwrap_or(f64::NAN)
 }
 
+/// The water's discharge through the segment `from` → `to` (m²/s per unit thickness, positive
+/// towards the left of from → to): the segment's length L times the mean of the Darcy flux
+/// q·n = n (v_w − v_s)·n over the water particles within `h` of it (NaN if none). The mean over
+/// a band of the lattice is what a window of a steady flow field reads; a band cut by a free
+/// surface reads the wet part's mean.
+pub fn discharge(water: &FluidSet<2>, from: &Vector2<f64>, to: &Vector2<f64>, h: f64) -> f64 {
+    let length = (to - from).norm();
+    let along = (to - from) / length;
+    let normal = Vector2::new(-along.y, along.x);
+    let (mut sum, mut count) = (0.0, 0usize);
+    for i in 0..water.len() {
+        let r = water.position[i] - from;
+        let s = r.dot(&along);
+        if (0.0..=length).contains(&s) && r.dot(&normal).abs() <= h {
+            let v_s = water.skeleton_velocity.get(i).copied().unwrap_or_default();
+            sum += water.porosity[i] * (water.velocity[i] - v_s).dot(&normal);
+            count += 1;
+        }
+    }
+    if count == 0 {
+        return f64::NAN;
+    }
+    length * sum / count as f64
+}
+
 /// Top of the water in the band x_min ≤ x ≤ x_max: the highest particle centre with at least 3
 /// neighbours within 1.5 spacings (neighbours from the whole set), plus half a spacing (NaN if
 /// the band holds no such particle).
@@ -125,6 +150,7 @@ impl ProbeWriters {
                 ProbeSpec::Front { .. } => "x",
                 ProbeSpec::FieldAt { field, .. } => field.name(),
                 ProbeSpec::PointPressure { .. } => "p",
+                ProbeSpec::Discharge { .. } => "q",
                 ProbeSpec::ColumnHeight { .. } => "h",
             };
             writeln!(w, "t,{column}").map_err(OutputError::io(&path))?;
@@ -161,6 +187,12 @@ impl ProbeWriters {
                 ProbeSpec::ColumnHeight { x_min, x_max, .. } => {
                     column_height(&water.position, *x_min, *x_max, dx)
                 }
+                ProbeSpec::Discharge { from, to, .. } => discharge(
+                    water,
+                    &Vector2::new(from[0], from[1]),
+                    &Vector2::new(to[0], to[1]),
+                    kernel.h,
+                ),
             };
             writeln!(w, "{t:.6e},{value:.9e}").map_err(OutputError::io(path))?;
         }

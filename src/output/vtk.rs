@@ -87,9 +87,17 @@ pub fn write_soil(path: &Path, soil: &SoilSet<2>) -> Result<(), OutputError> {
 }
 
 /// Writes the water set: velocity, pressure, density, free_surface (0/1), porosity (1 in free
-/// water), darcy_flux (n v: the discharge through the soil; the velocity in free water), id.
+/// water), seepage_velocity v_w − v_s (v_s the soil skeleton's velocity; v_w in free water),
+/// darcy_flux q = n (v_w − v_s) (the discharge through the soil), id.
 pub fn write_water(path: &Path, water: &FluidSet<2>) -> Result<(), OutputError> {
     let n = water.len();
+    let seepage: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let v_s = water.skeleton_velocity.get(i).copied().unwrap_or_default();
+            let u = water.velocity[i] - v_s;
+            [u.x, u.y]
+        })
+        .collect();
     let piece = UnstructuredGridPiece {
         points: points(water.position.iter().map(|x| [x.x, x.y])),
         cells: vertex_cells(n),
@@ -101,8 +109,9 @@ pub fn write_water(path: &Path, water: &FluidSet<2>) -> Result<(), OutputError> 
                 scalar("porosity", water.porosity.clone()),
                 vector(
                     "darcy_flux",
-                    (water.velocity.iter().zip(&water.porosity)).map(|(v, n)| [n * v.x, n * v.y]),
+                    (seepage.iter().zip(&water.porosity)).map(|(u, n)| [n * u[0], n * u[1]]),
                 ),
+                vector("seepage_velocity", seepage.iter().copied()),
                 Attribute::scalars("free_surface", 1).with_data(
                     water
                         .free_surface

@@ -4,7 +4,8 @@
 //! tension positive (Bui et al. 2008).
 
 use crate::scene::lattice::{cell_centre, LatticePolygon};
-use crate::scene::{Scene, Slip, WallSpec};
+use crate::scene::polyline;
+use crate::scene::{Scene, Slip, WallSpec, WaterBodySpec};
 use nalgebra::{Matrix3, SVector};
 use std::collections::{HashMap, HashSet};
 
@@ -30,6 +31,11 @@ pub struct SoilSet<const D: usize> {
     /// The pore water's pressure at the particle (Pa; kernel mean over the water around it, set
     /// by the coupling each step; 0 in dry soil).
     pub pore_pressure: Vec<f64>,
+    /// The pore pressure beyond the hydrostatic one below the still water level (Pa; set with
+    /// `pore_pressure`).
+    pub excess_pore_pressure: Vec<f64>,
+    /// Density of the grains ρs (0 for a material without pores).
+    pub grain_density: Vec<f64>,
     pub id: Vec<u32>,
 }
 
@@ -59,6 +65,9 @@ pub struct FluidSet<const D: usize> {
     pub porosity: Vec<f64>,
     /// Whether the particle was on the free surface (p = 0 imposed) in the last pressure solve.
     pub free_surface: Vec<bool>,
+    /// The soil skeleton's velocity v_s at the particle after the last projection (0 in free
+    /// water and where the soil is held); empty in a scene without porous soil.
+    pub skeleton_velocity: Vec<SVector<f64, D>>,
     pub id: Vec<u32>,
 }
 
@@ -84,6 +93,9 @@ impl<const D: usize> FluidSet<D> {
         retain(&mut self.pressure, keep);
         retain(&mut self.porosity, keep);
         retain(&mut self.free_surface, keep);
+        if !self.skeleton_velocity.is_empty() {
+            retain(&mut self.skeleton_velocity, keep);
+        }
         retain(&mut self.id, keep);
     }
 }
@@ -178,6 +190,9 @@ pub fn build_soil(scene: &Scene) -> (SoilSet<2>, Claimed) {
             soil.held_until.push(body.held_until());
             soil.saturated.push(false);
             soil.pore_pressure.push(0.0);
+            soil.excess_pore_pressure.push(0.0);
+            soil.grain_density
+                .push(pores.map_or(0.0, |p| p.grain_density));
             let x = vec2(cell_centre(i, j, dx));
             soil.id.push(soil.position.len() as u32);
             soil.position.push(x);
@@ -203,7 +218,20 @@ pub fn build_water(scene: &Scene, taken: &mut Claimed, soil: &mut SoilSet<2>) ->
     let mut water = FluidSet::<2>::default();
     let mut wet = HashSet::new();
     for body in &scene.case.water {
-        for (i, j) in LatticePolygon::new(&body.outline(), dx).cells() {
+        let cells = match body {
+            WaterBodySpec::Phreatic { surface } => {
+                let mut below: Vec<(i64, i64)> = (taken.porous.keys().copied())
+                    .filter(|&(i, j)| {
+                        let [x, y] = cell_centre(i, j, dx);
+                        y < polyline::height_at(surface, x)
+                    })
+                    .collect();
+                below.sort_unstable_by_key(|&(i, j)| (j, i));
+                below
+            }
+            _ => LatticePolygon::new(&body.outline().expect("shapes have outlines"), dx).cells(),
+        };
+        for (i, j) in cells {
             let porosity = match taken.porous.get(&(i, j)).copied() {
                 Some((n, s)) if wet.insert((i, j)) => {
                     soil.saturated[s] = true;

@@ -2,6 +2,7 @@
 //! particle exists. Errors name the file, the key and the reason.
 
 pub mod lattice;
+pub mod polyline;
 mod read;
 pub mod schema;
 mod validate;

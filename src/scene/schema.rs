@@ -80,12 +80,18 @@ pub struct PhysicsSection {
     /// Gravitational acceleration (m/s²), [gx, gy].
     #[serde(default = "default_gravity")]
     pub gravity: Vec<f64>,
+    /// Height (m, measured against gravity) of the still water level that the soil's
+    /// `excess_pore_pressure` is measured from; when left out, the centre of the initial water's
+    /// highest particle (the free surface, where the pressure solve puts p = 0).
+    #[serde(default)]
+    pub hydrostatic_level: Option<f64>,
 }
 
 impl Default for PhysicsSection {
     fn default() -> Self {
         PhysicsSection {
             gravity: default_gravity(),
+            hydrostatic_level: None,
         }
     }
 }
@@ -530,21 +536,34 @@ impl BodySpec {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
 pub enum WaterBodySpec {
-    Rectangle { min: [f64; 2], max: [f64; 2] },
-    Polygon { vertices: Vec<[f64; 2]> },
+    Rectangle {
+        min: [f64; 2],
+        max: [f64; 2],
+    },
+    Polygon {
+        vertices: Vec<[f64; 2]>,
+    },
+    /// The initial phreatic surface: pore water in every cell of porous soil whose centre lies
+    /// below the polyline `surface` (x strictly increasing, held level beyond its ends); no
+    /// free water.
+    Phreatic {
+        surface: Vec<[f64; 2]>,
+    },
 }
 
 impl WaterBodySpec {
-    /// The body's outline as a polygon (counter-clockwise for rectangles).
-    pub fn outline(&self) -> Vec<[f64; 2]> {
+    /// The body's outline as a polygon (counter-clockwise for rectangles); `None` for a
+    /// phreatic surface, which saturates soil and has no outline of its own.
+    pub fn outline(&self) -> Option<Vec<[f64; 2]>> {
         match self {
-            WaterBodySpec::Rectangle { min, max } => vec![
+            WaterBodySpec::Rectangle { min, max } => Some(vec![
                 [min[0], min[1]],
                 [max[0], min[1]],
                 [max[0], max[1]],
                 [min[0], max[1]],
-            ],
-            WaterBodySpec::Polygon { vertices } => vertices.clone(),
+            ]),
+            WaterBodySpec::Polygon { vertices } => Some(vertices.clone()),
+            WaterBodySpec::Phreatic { .. } => None,
         }
     }
 }
@@ -603,6 +622,15 @@ pub enum ProbeSpec {
         x_min: f64,
         x_max: f64,
     },
+    /// The water's discharge through the segment from → to (m²/s per unit thickness, columns
+    /// t,q): Q = L × the mean of q·n over the water particles within h of the segment, with
+    /// q = n (v_w − v_s) the Darcy flux, n the unit normal on the left of from → to and L the
+    /// segment's length (at least 2h).
+    Discharge {
+        name: String,
+        from: [f64; 2],
+        to: [f64; 2],
+    },
     /// A point field, Shepard-interpolated over soil particles at `point` (columns t,<field>).
     FieldAt {
         name: String,
@@ -631,13 +659,19 @@ pub enum SoilField {
     VelocityY,
     /// The pore water's pressure at the particle (Pa, compression positive; 0 in dry soil).
     PorePressure,
+    /// The pore pressure beyond hydrostatic below `physics.hydrostatic_level` (Pa).
+    ExcessPorePressure,
     TotalStressXx,
     TotalStressYy,
+    TotalStressXy,
+    TotalStressZz,
+    /// 1 − ρ/ρs of porous soil (ρ the skeleton's density, ρs its grains'); 0 without pores.
+    Porosity,
 }
 
 impl SoilField {
     /// Every soil field, in the order written to a frame.
-    pub const ALL: [SoilField; 13] = [
+    pub const ALL: [SoilField; 17] = [
         SoilField::StressXx,
         SoilField::StressYy,
         SoilField::StressXy,
@@ -649,8 +683,12 @@ impl SoilField {
         SoilField::VelocityX,
         SoilField::VelocityY,
         SoilField::PorePressure,
+        SoilField::ExcessPorePressure,
         SoilField::TotalStressXx,
         SoilField::TotalStressYy,
+        SoilField::TotalStressXy,
+        SoilField::TotalStressZz,
+        SoilField::Porosity,
     ];
 
     /// The field's name in case files, frames and probe headers.
@@ -669,6 +707,10 @@ impl SoilField {
             SoilField::PorePressure => "pore_pressure",
             SoilField::TotalStressXx => "total_stress_xx",
             SoilField::TotalStressYy => "total_stress_yy",
+            SoilField::ExcessPorePressure => "excess_pore_pressure",
+            SoilField::TotalStressXy => "total_stress_xy",
+            SoilField::TotalStressZz => "total_stress_zz",
+            SoilField::Porosity => "porosity",
         }
     }
 
@@ -684,6 +726,7 @@ impl ProbeSpec {
             ProbeSpec::Front { name, .. }
             | ProbeSpec::FieldAt { name, .. }
             | ProbeSpec::PointPressure { name, .. }
+            | ProbeSpec::Discharge { name, .. }
             | ProbeSpec::ColumnHeight { name, .. } => name,
         }
     }

@@ -1,6 +1,7 @@
 //! Range checks on a deserialised case. Each failure returns (key, reason).
 
-use super::lattice::LatticePolygon;
+use super::lattice::{cell_centre, LatticePolygon};
+use super::polyline;
 use super::{
     BodySpec, InitialStress, LoadSpec, MaterialSpec, PpeSource, ProbeSet, ProbeSpec, Scene,
     WallSpec, WaterBodySpec,
@@ -55,6 +56,9 @@ pub(super) fn check(scene: &Scene) -> Check {
             "physics.gravity",
             "must be two finite numbers [gx, gy] (2D plane strain)",
         );
+    }
+    if c.physics.hydrostatic_level.is_some_and(|h| !h.is_finite()) {
+        return fail("physics.hydrostatic_level", "must be a finite height (m)");
     }
     let n = &c.numerics;
     positive("numerics.spacing", n.spacing)?;
@@ -164,9 +168,8 @@ fn check_particle_budget(scene: &Scene) -> Check {
         .iter()
         .map(|b| polygon_area(&b.outline()))
         .sum::<f64>()
-        + c.water
-            .iter()
-            .map(|b| polygon_area(&b.outline()))
+        + (c.water.iter().filter_map(|b| b.outline()))
+            .map(|outline| polygon_area(&outline))
             .sum::<f64>()
         + walls;
     let estimate = area / cell;
@@ -176,7 +179,10 @@ fn check_particle_budget(scene: &Scene) -> Check {
         WallSpec::Segment { from, to, .. } => [*from, *to],
     });
     let finite = (c.soil.iter().flat_map(|b| b.outline()))
-        .chain(c.water.iter().flat_map(|b| b.outline()))
+        .chain(c.water.iter().flat_map(|b| match b {
+            WaterBodySpec::Phreatic { surface } => surface.clone(),
+            _ => b.outline().unwrap_or_default(),
+        }))
         .chain(wall_points)
         .all(|p| p.iter().all(|v| v.is_finite()));
     if !finite || estimate <= MAX_PARTICLES {
@@ -373,6 +379,51 @@ fn check_shape(key: &dyn Fn(&str) -> String, outline: &[[f64; 2]], dx: f64) -> C
     Ok(())
 }
 
+/// A phreatic surface must be a polyline y(x) over porous soil with some of it below.
+fn check_phreatic(scene: &Scene, surface: &[[f64; 2]], key: &dyn Fn(&str) -> String) -> Check {
+    if surface.len() < 2 || !polyline::is_function_of_x(surface) {
+        return fail(
+            key("surface"),
+            "must be at least two finite points [x, y] with x strictly increasing",
+        );
+    }
+    let dx = scene.spacing();
+    let porous_cells: Vec<[f64; 2]> = (scene.case.soil.iter())
+        .filter(|b| {
+            (scene.material_index(b.material()))
+                .is_some_and(|m| scene.case.material[m].pores().is_some())
+        })
+        .flat_map(|b| LatticePolygon::new(&b.outline(), dx).cells())
+        .map(|(i, j)| cell_centre(i, j, dx))
+        .collect();
+    if porous_cells.is_empty() {
+        return fail(
+            key("shape"),
+            "a phreatic surface needs porous soil to saturate",
+        );
+    }
+    let (x_lo, x_hi) = (porous_cells.iter()).fold((f64::MAX, f64::MIN), |(lo, hi), c| {
+        (lo.min(c[0]), hi.max(c[0]))
+    });
+    let span = (surface[0][0], surface[surface.len() - 1][0]);
+    if span.1 < x_lo || span.0 > x_hi {
+        return fail(
+            key("surface"),
+            format!(
+                "spans x = {} to {} m, outside the porous soil (x = {x_lo} to {x_hi} m)",
+                span.0, span.1
+            ),
+        );
+    }
+    if !(porous_cells.iter()).any(|c| c[1] < polyline::height_at(surface, c[0])) {
+        return fail(
+            key("surface"),
+            "lies below all the porous soil: it saturates nothing",
+        );
+    }
+    Ok(())
+}
+
 fn check_water(scene: &Scene) -> Check {
     let dx = scene.spacing();
     for (i, b) in scene.case.water.iter().enumerate() {
@@ -391,8 +442,11 @@ fn check_water(scene: &Scene) -> Check {
                     return fail(key("vertices"), "the polygon has zero area");
                 }
             }
+            WaterBodySpec::Phreatic { surface } => check_phreatic(scene, surface, &key)?,
         }
-        check_shape(&key, &b.outline(), dx)?;
+        if let Some(outline) = b.outline() {
+            check_shape(&key, &outline, dx)?;
+        }
     }
     let m = &scene.case.water_material;
     positive("water_material.density", m.density)?;
@@ -550,6 +604,26 @@ fn check_probes(scene: &Scene) -> Check {
                 }
                 if !(x_min.is_finite() && x_max.is_finite() && x_min < x_max) {
                     return fail(key("x_max"), "the band needs finite x_min < x_max");
+                }
+            }
+            ProbeSpec::Discharge { from, to, .. } => {
+                if scene.case.water.is_empty() {
+                    return fail(key("kind"), "a discharge probe needs water in the scene");
+                }
+                if from.iter().chain(to).any(|v| !v.is_finite()) {
+                    return fail(key("to"), "coordinates must be finite");
+                }
+                let length = ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2)).sqrt();
+                let h = scene.smoothing_length();
+                if length < 2.0 * h {
+                    return fail(
+                        key("to"),
+                        format!(
+                            "the segment is {length} m long: it must span at least 2h = {} m \
+                             to average over the particles along it",
+                            2.0 * h
+                        ),
+                    );
                 }
             }
             ProbeSpec::FieldAt { .. } => {}

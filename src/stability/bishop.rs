@@ -68,6 +68,7 @@
 //! without shrinking (at most `refinements` times), so the search can leave its initial
 //! grid.
 
+use crate::scene::polyline::{height_at, is_function_of_x};
 use serde::{Deserialize, Serialize};
 
 /// Unit weight of water used when a serialized section does not give one (N/m^3).
@@ -306,29 +307,9 @@ pub fn default_search(section: &SlopeSection) -> SearchOptions {
     }
 }
 
-/// Piecewise-linear `y(x)` through `pts` (x strictly increasing), constant beyond the ends.
-fn interp(pts: &[[f64; 2]], x: f64) -> f64 {
-    let last = pts.len() - 1;
-    if x <= pts[0][0] {
-        return pts[0][1];
-    }
-    if x >= pts[last][0] {
-        return pts[last][1];
-    }
-    let i = pts.partition_point(|p| p[0] <= x);
-    let (a, b) = (pts[i - 1], pts[i]);
-    a[1] + (b[1] - a[1]) * (x - a[0]) / (b[0] - a[0])
-}
-
 /// `v >= 0` and finite (false for NaN).
 fn finite_non_negative(v: f64) -> bool {
     v >= 0.0 && v.is_finite()
-}
-
-fn valid_polyline(pts: &[[f64; 2]]) -> bool {
-    !pts.is_empty()
-        && pts.iter().all(|p| p[0].is_finite() && p[1].is_finite())
-        && pts.windows(2).all(|w| w[1][0] > w[0][0])
 }
 
 /// `y` of the lower half of the circle at `x` (clamped to the centre height outside it).
@@ -368,8 +349,8 @@ fn polyline_crossings(a: &[[f64; 2]], b: &[[f64; 2]], out: &mut Vec<f64>) {
     let mut xs: Vec<f64> = a.iter().chain(b).map(|p| p[0]).collect();
     sort_dedup(&mut xs, 0.0);
     for w in xs.windows(2) {
-        let d0 = interp(a, w[0]) - interp(b, w[0]);
-        let d1 = interp(a, w[1]) - interp(b, w[1]);
+        let d0 = height_at(a, w[0]) - height_at(b, w[0]);
+        let d1 = height_at(a, w[1]) - height_at(b, w[1]);
         if d0 * d1 < 0.0 {
             out.push(w[0] + (w[1] - w[0]) * d0 / (d0 - d1));
         }
@@ -435,14 +416,14 @@ struct Model<'a> {
 impl<'a> Model<'a> {
     fn new(section: &'a SlopeSection) -> Option<Self> {
         let surface = section.surface.as_slice();
-        if surface.len() < 2 || !valid_polyline(surface) || section.layers.is_empty() {
+        if surface.len() < 2 || !is_function_of_x(surface) || section.layers.is_empty() {
             return None;
         }
         if !section.firm_base_y.is_finite() || !finite_non_negative(section.unit_weight_water) {
             return None;
         }
         let phreatic = section.phreatic_line.as_deref();
-        if phreatic.is_some_and(|p| !valid_polyline(p)) {
+        if phreatic.is_some_and(|p| !is_function_of_x(p)) {
             return None;
         }
         let (x0, xn) = (surface[0][0], surface[surface.len() - 1][0]);
@@ -463,7 +444,7 @@ impl<'a> Model<'a> {
             });
             let mut bottom = if layer.bottom.is_empty() {
                 vec![[x0, section.firm_base_y], [xn, section.firm_base_y]]
-            } else if valid_polyline(&layer.bottom) {
+            } else if is_function_of_x(&layer.bottom) {
                 layer.bottom.clone()
             } else {
                 return None;
@@ -516,7 +497,7 @@ impl<'a> Model<'a> {
         if hi - lo <= self.eps {
             return None;
         }
-        let gap = |x: f64| interp(s, x) - arc_y(c, x);
+        let gap = |x: f64| height_at(s, x) - arc_y(c, x);
         // Ground above the arc at an end of the range: the mass would overhang (surface
         // above the centre inside the circle) or be cut off by the end of the section.
         if gap(lo) > self.eps || gap(hi) > self.eps {
@@ -554,13 +535,13 @@ impl<'a> Model<'a> {
 
     /// Weight per unit width of the soil column above the arc level `y_arc` at `x`.
     fn column_load(&self, x: f64, y_arc: f64) -> f64 {
-        let mut top = interp(self.surface, x);
+        let mut top = height_at(self.surface, x);
         let mut load = 0.0;
         for (soil, bottom) in self.soils.iter().zip(&self.bottoms) {
             if top <= y_arc {
                 break;
             }
-            let bot = interp(bottom, x).min(top);
+            let bot = height_at(bottom, x).min(top);
             load += soil.unit_weight * (top - bot.max(y_arc));
             top = bot;
         }
@@ -581,9 +562,9 @@ impl<'a> Model<'a> {
 
     /// The layer containing the point, or `None` below the deepest layer.
     fn soil_at(&self, x: f64, y: f64) -> Option<Soil> {
-        let mut top = interp(self.surface, x);
+        let mut top = height_at(self.surface, x);
         for (soil, bottom) in self.soils.iter().zip(&self.bottoms) {
-            let bot = interp(bottom, x).min(top);
+            let bot = height_at(bottom, x).min(top);
             if y >= bot - self.eps {
                 return Some(*soil);
             }
@@ -594,7 +575,7 @@ impl<'a> Model<'a> {
 
     fn pore_pressure(&self, x: f64, y: f64) -> f64 {
         self.phreatic.map_or(0.0, |p| {
-            let head = interp(p, x).min(interp(self.surface, x)) - y;
+            let head = height_at(p, x).min(height_at(self.surface, x)) - y;
             self.unit_weight_water * head.max(0.0)
         })
     }
