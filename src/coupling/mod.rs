@@ -28,7 +28,9 @@
 //! The projection ([`crate::fluid::seepage`]) then gives, with the pressure, the water's velocity
 //! and the skeleton's velocity at every water particle; the skeleton's correction there,
 //! v_s − v_s*, is carried back to each soil particle as the kernel-weighted mean over the water
-//! around it ([`Coupling::correct_soil`]). So the soil feels the pore pressure −(1 − n) ∇p (its
+//! around it, times the share of its soil-filled support that is in water
+//! ([`Coupling::correct_soil`]; the share is below 1 only beside dry soil, at a water table,
+//! which would otherwise float on the water's buoyancy too). So the soil feels the pore pressure −(1 − n) ∇p (its
 //! buoyancy) and the drag, implicitly, while its own momentum carries the effective stress σ'
 //! alone.
 
@@ -64,6 +66,8 @@ pub struct Coupling {
     pub skeleton: Skeleton,
     /// The water around each soil particle at the last update, with the kernel values.
     water_of_soil: Vec<Vec<(u32, f64)>>,
+    /// The share of each soil particle's soil-filled support that is in water (at most 1).
+    wet_share: Vec<f64>,
     /// The cell grid of the (fixed) wall particles.
     wall_grid: CellGrid<2>,
     /// Wall-clock seconds spent here.
@@ -115,6 +119,7 @@ impl Coupling {
             level_potential: -gravity.norm() * level,
             skeleton: Skeleton::default(),
             water_of_soil: Vec::new(),
+            wet_share: Vec::new(),
             wall_grid: CellGrid::new(&walls.position, radius),
             seconds: 0.0,
         })
@@ -172,7 +177,40 @@ impl Coupling {
                 self.water_of_soil[s as usize].push((i as u32, w));
             }
         }
+        self.wet_share = self.wet_shares(soil, walls, &soil_grid);
         self.seconds += t0.elapsed().as_secs_f64();
+    }
+
+    /// The share of each soil particle's support filled with soil that is in water:
+    /// (C_w + C_b)/(C_s + C_b), at most 1, with C_w = Σ_i W_si over the water, C_s = Σ_s' W_ss'
+    /// over the soil (itself included) and C_b = Σ_b W_sb over the walls (a boundary, counted
+    /// on both sides); every particle stands for one lattice cell, pore water as much as free
+    /// water. 1 inside saturated soil, beside walls, at a face to open air or free water;
+    /// below 1 where part of the support is dry soil (at a water table).
+    fn wet_shares(
+        &self,
+        soil: &SoilSet<2>,
+        walls: &WallSet<2>,
+        soil_grid: &CellGrid<2>,
+    ) -> Vec<f64> {
+        let radius = self.kernel.support();
+        (0..soil.len())
+            .into_par_iter()
+            .map(|s| {
+                let x = &soil.position[s];
+                let in_water: f64 = (self.water_of_soil[s].iter()).map(|&(_, w)| w).sum();
+                let mut in_soil = 0.0;
+                soil_grid.for_each_within(&soil.position, x, radius, |o| {
+                    in_soil += self.kernel.w((x - soil.position[o]).norm());
+                });
+                let mut in_walls = 0.0;
+                self.wall_grid
+                    .for_each_within(&walls.position, x, radius, |b| {
+                        in_walls += self.kernel.w((x - walls.position[b]).norm());
+                    });
+                ((in_water + in_walls) / (in_soil + in_walls)).min(1.0)
+            })
+            .collect()
     }
 
     /// Porosity, drag coefficient, solid density and the soil's velocity at a water particle at
@@ -257,13 +295,10 @@ impl Coupling {
     /// Carries the projection's correction of the skeleton's velocity at the water particles
     /// (`skeleton_velocity` after − [`Skeleton::velocity`] before) to every porous soil particle
     /// not held at `time`: the mean over the water around it weighted by W (1 − n), the solid
-    /// there (`porosity` of each water particle).
-    pub fn correct_soil(
-        &mut self,
-        soil: &mut SoilSet<2>,
-        (skeleton_velocity, porosity): (&[Vector2<f64>], &[f64]),
-        time: f64,
-    ) {
+    /// there (`porosity` of each water particle), times the particle's wet share
+    /// ([`Coupling::wet_shares`]).
+    pub fn correct_soil(&mut self, soil: &mut SoilSet<2>, water: &FluidSet<2>, time: f64) {
+        let (skeleton_velocity, porosity) = (&water.skeleton_velocity, &water.porosity);
         let t0 = std::time::Instant::now();
         let before = &self.skeleton.velocity;
         for (s, near) in self.water_of_soil.iter().enumerate() {
@@ -279,7 +314,7 @@ impl Coupling {
                 weight += w;
             }
             if weight > 0.0 {
-                soil.velocity[s] += sum / weight;
+                soil.velocity[s] += sum * (self.wet_share[s] / weight);
             }
         }
         self.seconds += t0.elapsed().as_secs_f64();

@@ -468,6 +468,9 @@ struct StepData<'a> {
     nodes: Vec<Node>,
     /// The free-surface band of the water ([`SurfaceMarks::near_surface`]).
     near_surface: Vec<bool>,
+    /// Who takes the PPE's density (volume-fraction) term: free water, and pore water in the
+    /// interior ([`SurfaceMarks::interior`]; see [`seepage`]).
+    volume_term: Vec<bool>,
     /// Who takes the walls' push-back (when its pressure is positive), see [`walls`].
     pushed_back: Vec<bool>,
     /// Every water particle's response to the pressure with the drag and the skeleton
@@ -624,11 +627,15 @@ impl FluidStage {
         self.record_density_error(&marks, &water.density);
         let response = seepage::responses(&water.porosity, skeleton, self.rest_density, dt);
         let skeleton_velocity = skeleton.map(|s| &s.velocity[..]);
+        let volume_term = (water.porosity.iter().zip(&marks.interior))
+            .map(|(&n, &inside)| n == 1.0 || inside)
+            .collect();
         let step = StepData {
             walls,
             hood,
             nodes: marks.nodes,
             near_surface: marks.near_surface,
+            volume_term,
             pushed_back,
             response,
             skeleton_velocity,
@@ -885,7 +892,7 @@ impl FluidStage {
                     div += vol[j] * (flux_j - flux_i).dot(&pk.grad);
                 }
                 let mut s = div / dt;
-                if gamma > 0.0 {
+                if gamma > 0.0 && step.volume_term[i] {
                     // in soil weighted by n_i/(1 + β_i) = ρ0 M_i/Δt, so that a volume error
                     // asks for the pressure it would in free water (see `seepage`)
                     let relaxation = gamma * rho0 * step.response[i].mobility;

@@ -420,8 +420,7 @@ impl Simulation {
                 message: e.to_string(),
             })?;
         if let Some(coupling) = self.coupling.as_mut() {
-            let at_water = (&self.water.skeleton_velocity[..], &self.water.porosity[..]);
-            coupling.correct_soil(&mut self.soil, at_water, self.time);
+            coupling.correct_soil(&mut self.soil, &self.water, self.time);
             coupling.pore_pressure_of_soil(&mut self.soil, &self.water);
         }
         Ok(())
