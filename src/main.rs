@@ -62,7 +62,7 @@ enum Command {
     },
     /// Run the benchmarks; write validation/BENCH.md.
     Bench {
-        /// Benchmark names (soil, water, impact, fos) or `all`.
+        /// Benchmark names (soil, water, impact, fos, coupling) or `all`.
         names: Vec<String>,
     },
     /// Validate a case file and build its particles; print counts; no run.

@@ -1,9 +1,10 @@
 //! `geosph bench`: throughput of the soil stage on thesis slope 3 (particle-steps per second with
 //! 1 and 2 threads, the share of wall time per stage) and its cost against particle count; the
 //! water's error against wall time and the 1 m × 2 m dam break; the robustness of the water's
-//! wall impact; the factor-of-safety searches. Writes `validation/bench/NAME.md` and
+//! wall impact; the factor-of-safety searches; the coupled step ([`coupling`]). Writes `validation/bench/NAME.md` and
 //! `validation/BENCH.md`. Numbers come from the machine it runs on.
 
+mod coupling;
 mod error;
 pub mod water_run;
 
@@ -639,11 +640,12 @@ pub fn impact_bench(paths: &Paths) -> Result<String, BenchError> {
 /// benchmark run alone keeps the others' last results.
 pub fn run_benchmarks(names: &[String], paths: &Paths) -> Result<PathBuf, BenchError> {
     type Bench = fn(&Paths) -> Result<String, BenchError>;
-    let benches: [(&str, Bench); 4] = [
+    let benches: [(&str, Bench); 5] = [
         ("soil", soil_bench),
         ("water", water_bench),
         ("impact", impact_bench),
         ("fos", fos_bench),
+        ("coupling", coupling::coupling_bench),
     ];
     let all = names.is_empty() || names.iter().any(|n| n == "all");
     let dir = paths.root.join("validation").join("bench");
