@@ -192,10 +192,12 @@ fn a_scene_builds_the_coupling_only_with_water_in_porous_soil() {
     assert!(walls.porosity.iter().all(|&n| n == 1.0 || n == 0.4));
 }
 
-/// The limit that sets the step: the soil's wave speed in a coupled column whose soil moves
-/// (never the conductivity), the water's own limits where the soil is held.
+/// The limit that sets the step: the soil's wave speed in a coupled column whose soil moves, at
+/// the lowest conductivity too (the drag is implicit and sets no limit), the water's own limits
+/// where the soil is held; `summary.json` names the limit and counts its steps.
 #[test]
-fn the_time_step_is_set_by_the_soil_or_by_the_water_never_by_the_drag() {
+fn the_time_step_is_set_by_the_soil_or_by_the_water() {
+    assert!((StepLimit::ALL.iter().enumerate()).all(|(i, &l)| l as usize == i));
     let steps_of = |name: &str, sets: &[&str]| {
         let mut sim = Simulation::new(common::shipped(name, sets)).unwrap();
         for _ in 0..10 {
@@ -215,6 +217,32 @@ fn the_time_step_is_set_by_the_soil_or_by_the_water_never_by_the_drag() {
         .map(|&l| held[index(l)])
         .sum();
     assert_eq!(by_water, 10, "{held:?}");
+    let dir = common::temp_dir("step-limit");
+    let case = format!(
+        "{}/cases/terzaghi_consolidation.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_geosph"))
+        .args([
+            "run",
+            &case,
+            "--quiet",
+            "--set",
+            "time.max_steps=10",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(summary["time_step_limit"], "soil_wave_speed");
+    assert_eq!(summary["time_step_limit_steps"]["soil_wave_speed"], 10);
 }
 
 /// The submerged layer with its sand free to move, at conductivity `k`, after 0.5 s: the
@@ -321,9 +349,11 @@ fn terzaghi_column_takes_the_load_in_its_pore_water_at_the_soils_time_step() {
             sim.dt_min
         );
         // the soil's output field reads the water's excess (the still water level it measures
-        // from is the top particle's centre, half a spacing below this surface: 98 Pa)
+        // from is the top particle's centre, half a spacing below this surface: it reads γw dx/2
+        // more)
+        let offset = GAMMA_W * 0.5 * sim.spacing();
         assert!(
-            (soil_excess - excess).abs() < 0.01 * 5e4,
+            (soil_excess - (excess + offset)).abs() < 0.002 * 5e4,
             "k = {k}: the soil's excess_pore_pressure {soil_excess} Pa vs the water's {excess}"
         );
         if k == 1e-3 {
@@ -365,8 +395,8 @@ fn a_phreatic_surface_saturates_the_soil_below_it() {
 
 /// The same sand with a water table at half its depth (y = 0.1 m; pore water on the lower five
 /// rows, whose top row's centre at y = 0.09 m is the water's free surface, p = 0), at
-/// conductivity `k`, after `t_end`: the mean |σ'_v − σ'_geo| over the middle third over the
-/// largest σ'_geo (dry weight (1 − n) ρs g above the surface, buoyant below), the largest
+/// conductivity `k`, after `t_end`: the larger of the mean |σ'_v − σ'_geo| over the middle
+/// third over the largest σ'_geo and the bottom row's mean σ'_v/σ'_geo − 1 (dry weight (1 − n) ρs g above the surface, buoyant below), the largest
 /// vertical movement (dx), the largest |p − γw d| of the pore water over γw 0.1 m (d below
 /// the top row's centre) and the largest pore pressure the dry sand reads (Pa).
 fn water_table_layer(k: f64, t_end: f64) -> [f64; 4] {
@@ -390,6 +420,15 @@ fn water_table_layer(k: f64, t_end: f64) -> [f64; 4] {
         .sum::<f64>()
         / middle.len() as f64
         / geostatic(0.0);
+    // the bottom row carries the whole skeleton's weight: it sees the buoyancy counted twice
+    let bottom: Vec<usize> = (0..s.len())
+        .filter(|&i| s.initial_position[i].y < dx)
+        .collect();
+    let floor_err = (bottom.iter())
+        .map(|&i| -s.stress[i][(1, 1)] / geostatic(s.initial_position[i].y) - 1.0)
+        .sum::<f64>()
+        / bottom.len() as f64;
+    let sigma_err = sigma_err.max(floor_err.abs());
     let moved = (0..s.len())
         .map(|i| (s.position[i].y - s.initial_position[i].y).abs())
         .fold(0.0, f64::max)

@@ -91,3 +91,29 @@ fn strength_reduction_on_griffiths_lane_at_coarse_spacing() {
         r.exit
     );
 }
+
+/// A slope case with a water table gives Bishop its phreatic surface and saturated unit weight:
+/// the water-table slope's F is the dry slope's lowered by the pore pressure (the same section
+/// with the line by hand, `bishop::tests::phreatic_line_lowers_fos`, gives 1.03 against 1.38);
+/// free water over a slope is refused, and so is water in the SPH strength reduction.
+#[test]
+fn bishop_takes_the_cases_phreatic_surface_and_refuses_free_water() {
+    let dry = section::section_of(&common::shipped("griffiths_lane_1999_ex1", &[])).unwrap();
+    let wet = section::section_of(&common::shipped("water_table_slope", &[])).unwrap();
+    assert!(wet.phreatic_line.is_some());
+    assert!((wet.layers[0].unit_weight / dry.layers[0].unit_weight - 1.0).abs() < 1e-3);
+    let f = |s: &bishop::SlopeSection| {
+        bishop::critical_circle(s, &bishop::default_search(s))
+            .unwrap()
+            .fos
+    };
+    let (f_dry, f_wet) = (f(&dry), f(&wet));
+    assert!(f_wet < 0.8 * f_dry, "wet {f_wet} vs dry {f_dry}");
+    let submerged = common::shipped("submerged_slope", &[]);
+    let err = section::section_of(&submerged).unwrap_err().to_string();
+    assert!(err.contains("free water"), "{err}");
+    let err = srm::strength_reduction(&common::shipped("water_table_slope", &[]), 0.02)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("water"), "{err}");
+}

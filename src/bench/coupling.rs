@@ -32,7 +32,8 @@ fn timed(paths: &Paths, case: &str, overrides: &[String]) -> Result<Timed, Bench
     let mut sim = Simulation::new(scene).map_err(|e| BenchError::run(case, e))?;
     let started = std::time::Instant::now();
     for _ in 0..STEPS {
-        sim.step(f64::INFINITY).map_err(|e| BenchError::run(case, e))?;
+        sim.step(f64::INFINITY)
+            .map_err(|e| BenchError::run(case, e))?;
     }
     let wall = started.elapsed().as_secs_f64();
     let t = sim.timers;
@@ -71,7 +72,11 @@ pub fn coupling_bench(paths: &Paths) -> Result<String, BenchError> {
     let solve_target = Target::read(&targets, "conductivity_solve_degradation")?;
     let coupled = timed(paths, "submerged_slope", &[])?;
     let geostatic = "initial_stress.kind=\"geostatic\"".to_string();
-    let dry = timed(paths, "griffiths_lane_1999_ex1", &["numerics.spacing=0.5".into(), geostatic])?;
+    let dry = timed(
+        paths,
+        "griffiths_lane_1999_ex1",
+        &["numerics.spacing=0.5".into(), geostatic],
+    )?;
     let water_only = timed(paths, "dam_break_1x2", &[])?;
     let mut md = format!(
         "## Coupling: a coupled step (submerged_slope, dx = 0.5 m, {STEPS} steps, {} threads)\n\n\
@@ -81,7 +86,10 @@ pub fn coupling_bench(paths: &Paths) -> Result<String, BenchError> {
     );
     for (name, t) in [
         ("submerged_slope (k = 1e-5 m/s)", &coupled),
-        ("the same slope dry (griffiths_lane_1999_ex1 at dx 0.5 m, geostatic)", &dry),
+        (
+            "the same slope dry (griffiths_lane_1999_ex1 at dx 0.5 m, geostatic)",
+            &dry,
+        ),
         ("dam_break_1x2 (water only)", &water_only),
     ] {
         md.push_str(&format!(

@@ -46,6 +46,15 @@ use rayon::prelude::*;
 /// would otherwise see n ≤ 0 and an infinite drag).
 const MIN_POROSITY: f64 = 0.01;
 
+/// What the soil gives one water particle (see [`Skeleton`]).
+struct AtWater {
+    porosity: f64,
+    drag: f64,
+    solid_density: f64,
+    velocity: Vector2<f64>,
+    in_soil: bool,
+}
+
 /// The pore-water–soil interaction of a scene with water and porous soil.
 pub struct Coupling {
     kernel: Kernel<2>,
@@ -148,7 +157,7 @@ impl Coupling {
             false,
         );
         let this = &*self;
-        let at_water: Vec<(f64, f64, f64, Vector2<f64>)> = (0..water.len())
+        let at_water: Vec<AtWater> = (0..water.len())
             .into_par_iter()
             .map(|i| {
                 this.skeleton_at(
@@ -161,11 +170,12 @@ impl Coupling {
                 )
             })
             .collect();
-        water.porosity = at_water.iter().map(|a| a.0).collect();
+        water.porosity = at_water.iter().map(|a| a.porosity).collect();
         self.skeleton = Skeleton {
-            drag: at_water.iter().map(|a| a.1).collect(),
-            solid_density: at_water.iter().map(|a| a.2).collect(),
-            velocity: at_water.iter().map(|a| a.3).collect(),
+            drag: at_water.iter().map(|a| a.drag).collect(),
+            solid_density: at_water.iter().map(|a| a.solid_density).collect(),
+            velocity: at_water.iter().map(|a| a.velocity).collect(),
+            in_soil: at_water.iter().map(|a| a.in_soil).collect(),
         };
         // the soil's water neighbours: the same pairs, gathered per soil particle
         self.water_of_soil = vec![Vec::new(); soil.len()];
@@ -181,12 +191,13 @@ impl Coupling {
         self.seconds += t0.elapsed().as_secs_f64();
     }
 
-    /// The share of each soil particle's support filled with soil that is in water:
+    /// The share of each soil particle's support filled with porous soil that is in water:
     /// (C_w + C_b)/(C_s + C_b), at most 1, with C_w = Σ_i W_si over the water, C_s = Σ_s' W_ss'
-    /// over the soil (itself included) and C_b = Σ_b W_sb over the walls (a boundary, counted
-    /// on both sides); every particle stands for one lattice cell, pore water as much as free
-    /// water. 1 inside saturated soil, beside walls, at a face to open air or free water;
-    /// below 1 where part of the support is dry soil (at a water table).
+    /// over the porous soil (itself included) and C_b = Σ_b W_sb over the walls and the soil
+    /// without pores (a boundary, counted on both sides); every particle stands for one
+    /// lattice cell, pore water as much as free water. 1 inside saturated soil, beside walls,
+    /// at a face to open air or free water; below 1 where part of the support is dry soil (at
+    /// a water table).
     fn wet_shares(
         &self,
         soil: &SoilSet<2>,
@@ -199,11 +210,15 @@ impl Coupling {
             .map(|s| {
                 let x = &soil.position[s];
                 let in_water: f64 = (self.water_of_soil[s].iter()).map(|&(_, w)| w).sum();
-                let mut in_soil = 0.0;
+                // soil without pores counts as a boundary, like the walls
+                let (mut in_soil, mut in_walls) = (0.0, 0.0);
                 soil_grid.for_each_within(&soil.position, x, radius, |o| {
-                    in_soil += self.kernel.w((x - soil.position[o]).norm());
+                    let w = self.kernel.w((x - soil.position[o]).norm());
+                    match self.pores[soil.material[o] as usize] {
+                        Some(_) => in_soil += w,
+                        None => in_walls += w,
+                    }
                 });
-                let mut in_walls = 0.0;
                 self.wall_grid
                     .for_each_within(&walls.position, x, radius, |b| {
                         in_walls += self.kernel.w((x - walls.position[b]).norm());
@@ -213,8 +228,8 @@ impl Coupling {
             .collect()
     }
 
-    /// Porosity, drag coefficient, solid density and the soil's velocity at a water particle at
-    /// `x` with soil neighbours `near_soil` and wall neighbours `near_walls`.
+    /// What the soil gives a water particle at `x` with soil neighbours `near_soil` and wall
+    /// neighbours `near_walls`.
     fn skeleton_at(
         &self,
         x: &Vector2<f64>,
@@ -223,7 +238,7 @@ impl Coupling {
         soil: &SoilSet<2>,
         walls: &WallSet<2>,
         time: f64,
-    ) -> (f64, f64, f64, Vector2<f64>) {
+    ) -> AtWater {
         let (mut solid, mut weight, mut k0, mut n0, mut rho_s) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let (mut velocity, mut all_held) = (Vector2::zeros(), true);
         for &s in near_soil {
@@ -246,25 +261,39 @@ impl Coupling {
             solid += wall_solid * self.kernel.w((x - walls.position[b]).norm());
         }
         let n = (1.0 - solid / self.full_support).clamp(MIN_POROSITY, 1.0);
+        let mut at = AtWater {
+            porosity: n,
+            drag: 0.0,
+            solid_density: 0.0,
+            velocity: Vector2::zeros(),
+            in_soil: false,
+        };
         if n == 1.0 {
-            return (n, 0.0, 0.0, Vector2::zeros());
+            return at;
         }
         if weight == 0.0 {
             // grains only in the walls beside it: fixed solid, no drag
-            return (n, 0.0, f64::INFINITY, Vector2::zeros());
+            at.solid_density = f64::INFINITY;
+            return at;
         }
-        let drag = self.unit_weight * n * n / kozeny_carman(k0 / weight, n0 / weight, n);
+        let (k0, n0) = (k0 / weight, n0 / weight);
+        at.in_soil = 1.0 - n >= 0.5 * (1.0 - n0);
+        at.drag = self.unit_weight * n * n / kozeny_carman(k0, n0, n);
         if all_held {
-            return (n, drag, f64::INFINITY, Vector2::zeros());
+            at.solid_density = f64::INFINITY;
+            return at;
         }
-        (n, drag, (1.0 - n) * rho_s / weight, velocity / weight)
+        at.solid_density = (1.0 - n) * rho_s / weight;
+        at.velocity = velocity / weight;
+        at
     }
 
     /// Sets every porous soil particle's pore pressure to the kernel mean of the water's
     /// pressure beyond hydrostatic around it, p − ρw g·x, plus its own hydrostatic part (so a
-    /// hydrostatic field reads exactly also beside a floor; not below 0 where less than half
-    /// its support holds water), and its excess pore pressure p − ρw max(0, g·x − g·x_level)
-    /// over the still water level.
+    /// hydrostatic field reads exactly also beside a floor), and its excess pore pressure
+    /// p − ρw max(0, g·x − g·x_level) over the still water level. At the water's edge (less
+    /// than half its support in water: soil above a water table) the pore pressure is not below
+    /// 0 and the excess is 0; soil with no water around reads 0 for both.
     pub fn pore_pressure_of_soil(&self, soil: &mut SoilSet<2>, water: &FluidSet<2>) {
         let beyond =
             |i: usize| water.pressure[i] - self.rho_w * self.gravity.dot(&water.position[i]);
@@ -280,14 +309,13 @@ impl Coupling {
             // at the water's edge (less than half the support in water: soil above a water
             // table) the extrapolated hydrostatic part would read suction the water lacks
             let edge = weight * self.cell < 0.5 * self.full_support;
-            (soil.pore_pressure[s], soil.excess_pore_pressure[s]) = if weight > 0.0 {
-                let mut p = sum / weight + self.rho_w * potential;
-                if edge {
-                    p = p.max(0.0);
+            (soil.pore_pressure[s], soil.excess_pore_pressure[s]) = match (weight > 0.0, edge) {
+                (true, false) => {
+                    let p = sum / weight + self.rho_w * potential;
+                    (p, p - hydrostatic)
                 }
-                (p, p - hydrostatic)
-            } else {
-                (0.0, 0.0)
+                (true, true) => ((sum / weight + self.rho_w * potential).max(0.0), 0.0),
+                (false, _) => (0.0, 0.0),
             };
         }
     }

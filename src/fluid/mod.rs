@@ -627,8 +627,9 @@ impl FluidStage {
         self.record_density_error(&marks, &water.density);
         let response = seepage::responses(&water.porosity, skeleton, self.rest_density, dt);
         let skeleton_velocity = skeleton.map(|s| &s.velocity[..]);
-        let volume_term = (water.porosity.iter().zip(&marks.interior))
-            .map(|(&n, &inside)| n == 1.0 || inside)
+        let in_soil = |i: usize| skeleton.is_some_and(|s| s.in_soil[i]);
+        let volume_term = (0..water.len())
+            .map(|i| marks.interior[i] || !in_soil(i))
             .collect();
         let step = StepData {
             walls,

@@ -45,8 +45,8 @@
 //! four steps); and the PPE's density term is weighted by ρw M_i/Δt (n/(1 + β) in held soil), so
 //! that a volume error of the pore water asks for the pressure it would in free water
 //! (unweighted, an error of 1e-5 at k = 1e-6 m/s asked for ~800 Pa). In free water both are the
-//! usual terms. Pore water takes the density term only in the interior (no free-surface particle
-//! within 2h): beside a free surface in the soil (a water table, a seepage face) the volume
+//! usual terms. Pore water ([`Skeleton::in_soil`]) takes the density term only in the interior
+//! (no free-surface particle within 2h): beside a free surface in the soil (a water table, a seepage face) the volume
 //! fractions' kernel sum is cut by the surface, not wrong, and the skeleton cannot close the
 //! gap the way free water does, so the term kept pulling (measured on a sand layer with a water
 //! table at k = 1e-6 m/s: the pore pressure fell from hydrostatic to 0 within 0.3 s).
@@ -64,6 +64,9 @@ pub struct Skeleton {
     pub solid_density: Vec<f64>,
     /// The skeleton's predicted velocity v_s* at the particle (0 where held).
     pub velocity: Vec<Vector2<f64>>,
+    /// In the soil: the solid fraction the particle sees, 1 − n, is at least half that of the
+    /// soil around it (1 − n0); false in free water, also beside a soil face.
+    pub in_soil: Vec<bool>,
 }
 
 /// The linear response of one water particle's velocities to ∇p (see the module

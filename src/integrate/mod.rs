@@ -146,6 +146,7 @@ pub enum StepLimit {
 }
 
 impl StepLimit {
+    /// Every limit, in declaration order (so `limit as usize` indexes it).
     pub const ALL: [StepLimit; 5] = [
         StepLimit::SoilWaveSpeed,
         StepLimit::SoilAcceleration,

@@ -79,8 +79,7 @@ pub fn discharge(water: &FluidSet<2>, from: &Vector2<f64>, to: &Vector2<f64>, h:
         let r = water.position[i] - from;
         let s = r.dot(&along);
         if (0.0..=length).contains(&s) && r.dot(&normal).abs() <= h {
-            let v_s = water.skeleton_velocity.get(i).copied().unwrap_or_default();
-            sum += water.porosity[i] * (water.velocity[i] - v_s).dot(&normal);
+            sum += water.porosity[i] * water.seepage_velocity(i).dot(&normal);
             count += 1;
         }
     }

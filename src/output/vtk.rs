@@ -93,8 +93,7 @@ pub fn write_water(path: &Path, water: &FluidSet<2>) -> Result<(), OutputError> 
     let n = water.len();
     let seepage: Vec<[f64; 2]> = (0..n)
         .map(|i| {
-            let v_s = water.skeleton_velocity.get(i).copied().unwrap_or_default();
-            let u = water.velocity[i] - v_s;
+            let u = water.seepage_velocity(i);
             [u.x, u.y]
         })
         .collect();

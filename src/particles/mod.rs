@@ -72,6 +72,16 @@ pub struct FluidSet<const D: usize> {
 }
 
 impl<const D: usize> FluidSet<D> {
+    /// v_w − v_s of particle i: its velocity relative to the soil skeleton (v_w in free water).
+    pub fn seepage_velocity(&self, i: usize) -> SVector<f64, D> {
+        self.velocity[i]
+            - self
+                .skeleton_velocity
+                .get(i)
+                .copied()
+                .unwrap_or(SVector::zeros())
+    }
+
     pub fn len(&self) -> usize {
         self.position.len()
     }

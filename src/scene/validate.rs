@@ -610,8 +610,10 @@ fn check_probes(scene: &Scene) -> Check {
                 if scene.case.water.is_empty() {
                     return fail(key("kind"), "a discharge probe needs water in the scene");
                 }
-                if from.iter().chain(to).any(|v| !v.is_finite()) {
-                    return fail(key("to"), "coordinates must be finite");
+                for (name, point) in [("from", from), ("to", to)] {
+                    if point.iter().any(|v| !v.is_finite()) {
+                        return fail(key(name), "coordinates must be finite");
+                    }
                 }
                 let length = ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2)).sqrt();
                 let h = scene.smoothing_length();

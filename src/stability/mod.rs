@@ -16,6 +16,16 @@ pub enum StabilityError {
     SeveralMaterials,
     #[error("the soil is linear elastic: it has no strength to reduce")]
     NoStrength,
+    /// Free water (ponded or submerging the slope): Bishop's method here models only a
+    /// phreatic surface inside the soil.
+    #[error(
+        "the case has free water (a water body that is not a phreatic surface): Bishop's method \
+         here models pore pressure below a phreatic surface only, not water ponded on or \
+         submerging the slope"
+    )]
+    FreeWater,
+    #[error("the SPH strength reduction does not run cases with water yet")]
+    WaterInTrials,
     /// A c = 0 face steeper than φ: the critical circle degenerates to a point on the face.
     #[error(
         "cohesionless soil (c = 0) with a face steeper than its friction angle \

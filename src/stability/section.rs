@@ -1,11 +1,12 @@
 //! The limit-equilibrium cross-section of a slope case: its soil bodies' upper outline as the
 //! ground surface, the lowest soil level as the firm base, its one Drucker–Prager material's
-//! c, φ and unit weight. A right end of the soil that no wall box confines is a free face
-//! dropping to the firm base (slope 1, the Bui collapse).
+//! c, φ and unit weight (saturated, (1 − n) ρs g + n ρw g, for a porous material), and its
+//! phreatic surface if it has one. A right end of the soil that no wall box confines is a free
+//! face dropping to the firm base (slope 1, the Bui collapse).
 
 use super::bishop::SlopeSection;
 use super::StabilityError;
-use crate::scene::{MaterialSpec, Scene, WallSpec};
+use crate::scene::{MaterialSpec, Scene, WallSpec, WaterBodySpec};
 
 /// The top of the soil at `x`: the highest crossing of the vertical line with any body outline.
 fn top_at(outlines: &[Vec<[f64; 2]>], x: f64) -> Option<f64> {
@@ -111,11 +112,19 @@ pub fn section_of(scene: &Scene) -> Result<SlopeSection, StabilityError> {
             friction_angle: *friction_angle,
         });
     }
-    Ok(SlopeSection::homogeneous(
-        surface,
-        base,
-        *cohesion,
-        *friction_angle,
-        spec.density() * g,
-    ))
+    let rho_w = case.water_material.density;
+    let unit_weight = match spec.pores() {
+        Some(p) => ((1.0 - p.porosity) * p.grain_density + p.porosity * rho_w) * g,
+        None => spec.density() * g,
+    };
+    let mut section =
+        SlopeSection::homogeneous(surface, base, *cohesion, *friction_angle, unit_weight);
+    for body in &case.water {
+        let WaterBodySpec::Phreatic { surface } = body else {
+            return Err(StabilityError::FreeWater);
+        };
+        section.phreatic_line = Some(surface.clone());
+        section.unit_weight_water = rho_w * g;
+    }
+    Ok(section)
 }

@@ -115,6 +115,9 @@ pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), Stabilit
 
 /// Bisection on F until the bracket is narrower than `tolerance` (relative).
 pub fn strength_reduction(scene: &Scene, tolerance: f64) -> Result<SrmResult, StabilityError> {
+    if !scene.case.water.is_empty() {
+        return Err(StabilityError::WaterInTrials);
+    }
     let mut trials = Vec::new();
     let run = |f: f64, trials: &mut Vec<Trial>| -> Result<(bool, Simulation), StabilityError> {
         let (t, sim) = trial(scene, f)?;
