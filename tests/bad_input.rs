@@ -37,6 +37,20 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
         assert!(GOOD.contains(from), "{from}");
         GOOD.replacen(from, to, 1)
     };
+    // the good case's sand made porous, geostatic, with a phreatic surface `surface`
+    let phreatic = |surface: &str| {
+        replace(
+            "density = 2000.0",
+            "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
+        )
+        .replace(
+            "[[wall]]",
+            &format!(
+                "[initial_stress]\nkind = \"geostatic\"\n[[water]]\nshape = \"phreatic\"\n\
+                 surface = {surface}\n[[wall]]"
+            ),
+        )
+    };
     vec![
         (
             "unknown_key",
@@ -258,43 +272,19 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
         (
             // a phreatic surface must be a polyline y(x)
             "phreatic_not_a_function_of_x",
-            replace(
-                "density = 2000.0",
-                "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
-            )
-            .replace(
-                "[[wall]]",
-                "[initial_stress]\nkind = \"geostatic\"\n[[water]]\nshape = \"phreatic\"\n\
-                 surface = [[0.3, 0.2], [0.1, 0.3]]\n[[wall]]",
-            ),
+            phreatic("[[0.3, 0.2], [0.1, 0.3]]"),
             "`water.0.surface`: must be at least two finite points",
         ),
         (
             // ... over the porous soil
             "phreatic_outside_the_soil",
-            replace(
-                "density = 2000.0",
-                "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
-            )
-            .replace(
-                "[[wall]]",
-                "[initial_stress]\nkind = \"geostatic\"\n[[water]]\nshape = \"phreatic\"\n\
-                 surface = [[2.0, 0.2], [3.0, 0.3]]\n[[wall]]",
-            ),
+            phreatic("[[2.0, 0.2], [3.0, 0.3]]"),
             "`water.0.surface`: spans x = 2 to 3 m, outside the porous soil",
         ),
         (
             // ... with some of it below
             "phreatic_below_the_soil",
-            replace(
-                "density = 2000.0",
-                "porosity = 0.4\nhydraulic_conductivity = 1e-4\ngrain_density = 2650.0",
-            )
-            .replace(
-                "[[wall]]",
-                "[initial_stress]\nkind = \"geostatic\"\n[[water]]\nshape = \"phreatic\"\n\
-                 surface = [[0.0, -0.1], [0.5, -0.1]]\n[[wall]]",
-            ),
+            phreatic("[[0.0, -0.1], [0.5, -0.1]]"),
             "`water.0.surface`: lies below all the porous soil",
         ),
         (

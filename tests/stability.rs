@@ -19,15 +19,7 @@ fn fos_command_prints_the_bishop_json_for_the_shipped_references() {
             .limit_equilibrium
             .value;
         let path = format!("{}/cases/{case}.toml", env!("CARGO_MANIFEST_DIR"));
-        let out = Command::new(env!("CARGO_BIN_EXE_geosph"))
-            .args(["fos", &path, "--method", "bishop"])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = common::geosph(&["fos", &path, "--method", "bishop"]);
         let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(json["method"], "bishop");
         let fos = json["fos"].as_f64().unwrap();

@@ -39,3 +39,17 @@ pub fn validation_paths() -> geosph::validation::Paths {
 pub fn max_speed(velocities: &[nalgebra::Vector2<f64>]) -> f64 {
     velocities.iter().map(|v| v.norm()).fold(0.0, f64::max)
 }
+
+/// Runs the `geosph` binary with `args`; panics with its stderr unless it succeeds.
+pub fn geosph(args: &[&str]) -> std::process::Output {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_geosph"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "geosph {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
