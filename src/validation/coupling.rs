@@ -1,8 +1,10 @@
 //! Pore water and soil: Terzaghi's one-dimensional consolidation of `cases/terzaghi_consolidation`
 //! against the Fourier series (validation/data/terzaghi_1d_consolidation.csv): the degree of
-//! consolidation U(T_v), the isochrones u/u0(z) and the initial excess pore pressure; and the
-//! time step at conductivities 100 and 10 000 times smaller (reported: no limit of the step
-//! depends on k).
+//! consolidation U(T_v), the isochrones u/u0(z) and the initial excess pore pressure; the same
+//! for the stiff column (H = 0.25 m, dx = 0.01 m, k = 1e-5 m/s: the drag's relaxation time
+//! k/(n g) is a tenth of the soil's step); the undrained limit (k = 1e-7 m/s, 0.2 s: the pore
+//! water carries the load, the column barely settles); and the time step at conductivities 100
+//! and 10 000 times smaller (reported: no limit of the step depends on k).
 
 use super::{Check, Paths, Section, ValidationError};
 use crate::integrate::Simulation;
@@ -19,6 +21,22 @@ const ISOCHRONE_TOLERANCE: f64 = 0.05;
 const U0_TOLERANCE: f64 = 0.03;
 /// The isochrones compared.
 const ISOCHRONE_TV: [f64; 2] = [0.1, 0.5];
+/// The stiff column (the issue's): 0.25 m of soil at dx = 0.01 m under three layers of free
+/// water, k = 1e-5 m/s.
+const STIFF: [&str; 5] = [
+    "numerics.spacing=0.01",
+    "soil.0.max=[0.2,0.25]",
+    "water.0.max=[0.2,0.28]",
+    "material.0.hydraulic_conductivity=1e-5",
+    "time.end=5.0",
+];
+/// The undrained limit: the column at k = 1e-7 m/s for 0.2 s.
+const UNDRAINED_K: f64 = 1e-7;
+const UNDRAINED_TIME: f64 = 0.2;
+/// |u_mid/Δσ − 1| in the undrained limit.
+const UNDRAINED_TOLERANCE: f64 = 0.05;
+/// The settlement there may exceed the series' by this many spacings.
+const SETTLEMENT_SLACK_DX: f64 = 0.05;
 
 /// The column's constants from its case: load Δσ, height H (the drainage length: impermeable
 /// base), c_v = k E_oed/γw and the final settlement Δσ H/E_oed.
@@ -242,21 +260,59 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
         title: "Pore water and soil: Terzaghi consolidation".into(),
         ..Section::default()
     };
+    let reference = (&table, &u_series[..]);
+    consolidation_checks(&mut section, "", &run, &column, spacing, reference)?;
+    time_steps(&mut section, paths, &set, &run)?;
+    section
+        .text
+        .push(column_text("Column", &column, spacing, &run));
+    if !quick {
+        let stiff_set: Vec<String> = STIFF.iter().map(|s| s.to_string()).collect();
+        let (stiff, stiff_column) = consolidate(paths, &stiff_set, &wanted)?;
+        consolidation_checks(
+            &mut section,
+            " (stiff)",
+            &stiff,
+            &stiff_column,
+            0.01,
+            reference,
+        )?;
+        section.text.push(column_text(
+            "Stiff column (the same checks, marked stiff)",
+            &stiff_column,
+            0.01,
+            &stiff,
+        ));
+        undrained(&mut section, paths, &set, &run, &u_series)?;
+    }
+    figures(&mut section, paths, &table, &u_series, &run)?;
+    Ok(section)
+}
+
+/// The checks of one consolidation run against the series (`reference`: its table and U rows):
+/// U(T_v), the isochrones below the top three layers, u0.
+fn consolidation_checks(
+    section: &mut Section,
+    label: &str,
+    run: &Consolidation,
+    column: &Column,
+    dx: f64,
+    (table, u_series): (&super::Table, &[(f64, f64)]),
+) -> Result<(), ValidationError> {
     let cite = table.cite();
     let u_err = (run.u_avg.iter())
-        .map(|&(tv, u)| (u - interpolate(&u_series, tv)).abs())
+        .map(|&(tv, u)| (u - interpolate(u_series, tv)).abs())
         .fold(0.0, f64::max);
     section.checks.push(Check {
-        name: "degree of consolidation".into(),
+        name: format!("degree of consolidation{label}"),
         reference: cite.clone(),
         metric: "max \\|U − U_series\\|, 0.05 ≤ T_v ≤ 1".into(),
         value: format!("{u_err:.3}"),
         tolerance: format!("{U_TOLERANCE}"),
         pass: Some(u_err <= U_TOLERANCE),
     });
-    let dx = spacing;
     for (tv, profile) in &run.isochrones {
-        let reference = isochrone_series(&table, *tv)?;
+        let reference = isochrone_series(table, *tv)?;
         if reference.len() < 2 {
             return Err(ValidationError::run(
                 "coupling",
@@ -268,7 +324,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
             .map(|&(z, u)| (u - interpolate(&reference, z)).abs())
             .fold(0.0, f64::max);
         section.checks.push(Check {
-            name: format!("isochrone T_v = {tv}"),
+            name: format!("isochrone T_v = {tv}{label}"),
             reference: cite.clone(),
             metric: "max \\|u/Δσ − series\\| below the top 3 layers".into(),
             value: format!("{err:.3}"),
@@ -277,16 +333,20 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
         });
     }
     section.checks.push(Check {
-        name: "initial excess pore pressure".into(),
+        name: format!("initial excess pore pressure{label}"),
         reference: "the load Δσ".into(),
         metric: "u0/Δσ (lower half, T_v = 0.01)".into(),
         value: format!("{:.3}", run.u0),
         tolerance: format!("±{U0_TOLERANCE}"),
         pass: Some((run.u0 - 1.0).abs() <= U0_TOLERANCE),
     });
-    time_steps(&mut section, paths, &set, &run)?;
-    section.text.push(format!(
-        "Column H = {:.2} m, dx = {spacing} m, c_v = {:.3} m²/s (T_v = 1 at t = {:.3} s), final \
+    Ok(())
+}
+
+/// The sentence that describes one column's run.
+fn column_text(what: &str, column: &Column, dx: f64, run: &Consolidation) -> String {
+    format!(
+        "{what}: H = {:.2} m, dx = {dx} m, c_v = {:.4} m²/s (T_v = 1 at t = {:.3} s), final \
          settlement Δσ H/E_oed = {:.2} mm under Δσ = {:.0} kPa; {} steps, smallest {:.2e} s, \
          {:.0} s wall time. U is the top row's mean settlement over the final one; u the pore \
          water's pressure over hydrostatic, row means.",
@@ -298,9 +358,83 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
         run.steps,
         run.dt_min,
         run.wall_s
+    )
+}
+
+/// The undrained limit: the column at k = 1e-7 m/s for 0.2 s, where the series has barely
+/// started (T_v ~ 3e-5): the excess pore pressure at mid-depth within 5% of the load, the
+/// settlement within the series' + 0.05 dx, the time step that of the k = 1e-3 run.
+fn undrained(
+    section: &mut Section,
+    paths: &Paths,
+    set: &[String],
+    drained: &Consolidation,
+    u_series: &[(f64, f64)],
+) -> Result<(), ValidationError> {
+    let run_error = |e: String| ValidationError::run("coupling", e);
+    let mut overrides = set.to_vec();
+    overrides.push(format!("material.0.hydraulic_conductivity={UNDRAINED_K}"));
+    let scene = Scene::load(&paths.case("terzaghi_consolidation"), &overrides)
+        .map_err(|e| run_error(e.to_string()))?;
+    let started = std::time::Instant::now();
+    let mut sim = Simulation::new(scene).map_err(|e| run_error(e.to_string()))?;
+    let column = Column::of(&sim)?;
+    let top = (sim.soil.position.iter())
+        .map(|x| x.y)
+        .fold(f64::MIN, f64::max);
+    let top_row: Vec<usize> = (0..sim.soil.len())
+        .filter(|&i| sim.soil.position[i].y > top - 0.5 * sim.spacing())
+        .collect();
+    while sim.time < UNDRAINED_TIME - 1e-12 {
+        sim.step(UNDRAINED_TIME)
+            .map_err(|b| run_error(format!("the undrained column stopped: {b}")))?;
+    }
+    let dx = sim.spacing();
+    let profile = isochrone(&sim, &column);
+    let mid = (profile.iter())
+        .min_by(|a, b| (a.0 - 0.5).abs().total_cmp(&(b.0 - 0.5).abs()))
+        .map_or(f64::NAN, |p| p.1);
+    let tv = UNDRAINED_TIME * column.cv / (column.height * column.height);
+    // the series' U rows start above this T_v: U = 2 √(T_v/π) there (its early-time form)
+    let u_expected = if tv < u_series[0].0 {
+        2.0 * (tv / std::f64::consts::PI).sqrt()
+    } else {
+        interpolate(u_series, tv)
+    };
+    let settlement = degree_of_consolidation(&sim, &top_row, &column) * column.final_settlement;
+    let bound = u_expected * column.final_settlement + SETTLEMENT_SLACK_DX * dx;
+    let label = format!("k = {UNDRAINED_K:e} m/s, t = {UNDRAINED_TIME} s");
+    section.checks.push(Check {
+        name: format!("undrained excess pore pressure ({label})"),
+        reference: "the load Δσ".into(),
+        metric: "u/Δσ at mid-depth".into(),
+        value: format!("{mid:.3}"),
+        tolerance: format!("±{UNDRAINED_TOLERANCE}"),
+        pass: Some((mid - 1.0).abs() <= UNDRAINED_TOLERANCE),
+    });
+    section.checks.push(Check {
+        name: format!("undrained settlement ({label})"),
+        reference: format!("the series' U(T_v = {tv:.1e}) Δσ H/E_oed + {SETTLEMENT_SLACK_DX} dx"),
+        metric: "top row's mean settlement (mm)".into(),
+        value: format!("{:.4}", 1e3 * settlement),
+        tolerance: format!("≤ {:.4}", 1e3 * bound),
+        pass: Some(settlement <= bound),
+    });
+    section.checks.push(Check {
+        name: format!("undrained time step ({label})"),
+        reference: format!("the step at k = 1e-3 m/s ({:.3e} s)", drained.dt_min),
+        metric: "smallest step / reference".into(),
+        value: format!("{:.3}", sim.dt_min / drained.dt_min),
+        tolerance: "±0.1".into(),
+        pass: Some((sim.dt_min / drained.dt_min - 1.0).abs() <= 0.1),
+    });
+    section.text.push(format!(
+        "Undrained column (k = {UNDRAINED_K:e} m/s to {UNDRAINED_TIME} s): {} steps, {:.0} s \
+         wall time.",
+        sim.steps,
+        started.elapsed().as_secs_f64()
     ));
-    figures(&mut section, paths, &table, &u_series, &run)?;
-    Ok(section)
+    Ok(())
 }
 
 /// The time step at k/100 and k/10 000 (a few steps each) beside the consolidation run's.
