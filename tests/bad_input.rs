@@ -315,6 +315,11 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
             "`physics.hydrostatic_level`: must be a finite height",
         ),
         (
+            "sieve_without_water",
+            replace("normal = [0.0, 1.0]", "normal = [0.0, 1.0]\nsieve = true"),
+            "`wall.0.sieve`: a sieve holds the soil and lets the water through",
+        ),
+        (
             "syntax_line_column",
             replace("cohesion = 0.0", "cohesion = 0.0 kPa"),
             "syntax_line_column.toml:13:12: not valid TOML",

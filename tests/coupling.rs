@@ -109,38 +109,45 @@ fn held_submerged_layer_keeps_hydrostatic_pore_pressure_whatever_the_conductivit
     assert!((steps[1] / steps[0] - 1.0).abs() < 0.1, "steps {steps:?}");
 }
 
-/// The Darcy column at conductivity `k` after 0.1 s (40 drag relaxation times k/(n g) at
-/// k = 1e-2): the discharge q (m/s, downwards) through a window 0.1 m wide (more than 2h) and
-/// 0.16 m tall in the middle of the sand (mean of n v over its pore water; the window keeps 2h
-/// from the walls, whose hydrostatic mirror slows the seepage beside them), the hydraulic
-/// gradient i = 1 + (dp/dz)/γw from a least-squares line through the window's pore pressures,
-/// and Δh/L from the water level (L = 0.4 m of sand, Δh from the surface to its open base).
-fn darcy_column(k: f64) -> (f64, f64, f64, f64) {
-    let set = format!("material.0.hydraulic_conductivity={k}");
-    let mut sim = Simulation::new(common::shipped("darcy_column", &[&set])).unwrap();
-    assert!(run_to(&mut sim, 0.1), "the Darcy column stopped itself");
+/// The seepage down a column of sand 0.4 m tall over an open base at y = 0.3 m (the Darcy and
+/// sieve columns): the discharge q (m/s, downwards) through a window 0.1 m wide (more than 2h)
+/// and 0.16 m tall in the middle of the sand (mean of n (v_w − v_s) over its pore water; the
+/// window keeps 2h from the walls, whose hydrostatic mirror slows the seepage beside them), the
+/// hydraulic gradient i = 1 + (dp/dz)/γw from a least-squares line through the window's pore
+/// pressures, and Δh/L from the water level (L = 0.4 m, Δh from the surface to the base).
+fn seepage_through_window(sim: &Simulation) -> (f64, f64, f64) {
     let w = &sim.water;
-    let window = |i: usize| {
-        let x = &w.position[i];
-        x.x > 0.05 && x.x < 0.15 && x.y > 0.42 && x.y < 0.58
-    };
-    let inside: Vec<usize> = (0..w.len()).filter(|&i| window(i)).collect();
-    let count = inside.len() as f64;
-    let q = -inside
-        .iter()
-        .map(|&i| w.porosity[i] * w.velocity[i].y)
+    let window: Vec<usize> = (0..w.len())
+        .filter(|&i| {
+            let x = &w.position[i];
+            x.x > 0.05 && x.x < 0.15 && x.y > 0.42 && x.y < 0.58
+        })
+        .collect();
+    let count = window.len() as f64;
+    let q = -(window.iter())
+        .map(|&i| w.porosity[i] * w.seepage_velocity(i).y)
         .sum::<f64>()
         / count;
-    let mean_y = inside.iter().map(|&i| w.position[i].y).sum::<f64>() / count;
-    let mean_p = inside.iter().map(|&i| w.pressure[i]).sum::<f64>() / count;
-    let (sxy, sxx) = inside.iter().fold((0.0, 0.0), |(a, b), &i| {
+    let mean_y = window.iter().map(|&i| w.position[i].y).sum::<f64>() / count;
+    let mean_p = window.iter().map(|&i| w.pressure[i]).sum::<f64>() / count;
+    let (sxy, sxx) = window.iter().fold((0.0, 0.0), |(a, b), &i| {
         let dy = w.position[i].y - mean_y;
         (a + dy * (w.pressure[i] - mean_p), b + dy * dy)
     });
     let gradient = 1.0 + sxy / sxx / GAMMA_W;
     // the surface is half a spacing above the top particle of the ponded water
     let top = w.position.iter().map(|x| x.y).fold(f64::MIN, f64::max);
-    let head_ratio = (top + 0.5 * sim.spacing() - 0.3) / 0.4;
+    (q, gradient, (top + 0.5 * sim.spacing() - 0.3) / 0.4)
+}
+
+/// The Darcy column at conductivity `k` after 0.1 s (40 drag relaxation times k/(n g) at
+/// k = 1e-2), measured by [`seepage_through_window`], with the case's discharge probe.
+fn darcy_column(k: f64) -> (f64, f64, f64, f64) {
+    let set = format!("material.0.hydraulic_conductivity={k}");
+    let mut sim = Simulation::new(common::shipped("darcy_column", &[&set])).unwrap();
+    assert!(run_to(&mut sim, 0.1), "the Darcy column stopped itself");
+    let w = &sim.water;
+    let (q, gradient, head_ratio) = seepage_through_window(&sim);
     // the case's discharge probe: the line y = 0.5 from x = 0.15 to 0.05, normal down
     let (from, to) = (Vector2::new(0.15, 0.5), Vector2::new(0.05, 0.5));
     let probe = probes::discharge(w, &from, &to, sim.kernel.h) / 0.1;
@@ -173,6 +180,94 @@ fn darcy_discharge_through_held_sand_is_k_times_the_gradient() {
             k * head_ratio
         );
     }
+}
+
+/// Sand free to move on a sieve under downward seepage (`sieve_column`, 0.1 s, k = 1e-2 and
+/// 1e-3 m/s): the water passes the sieve and the sand stays on it. The discharge through the
+/// middle of the sand is within 3% of k i (i from the pore pressures, as in the Darcy column)
+/// and i within 10% of the head over the sand Δh/L (measured 4% above it, as in the Darcy
+/// column; a sieve the water saw would close the column's base: i and q fall to 0); no sand
+/// particle is below the sieve's top and the top settles less than 0.1 dx; and the seepage
+/// force presses the sand onto the sieve: σ'_v in the middle two rows of the sand's height
+/// within 5% of (γ' + γw i) z (z below the sand's top; γ' z alone is 2.3 times less, so a drag
+/// that does not reach the skeleton fails this).
+#[test]
+fn seepage_presses_sand_onto_a_sieve_that_the_water_passes() {
+    for k in [1e-2, 1e-3] {
+        let set = format!("material.0.hydraulic_conductivity={k}");
+        let mut sim = Simulation::new(common::shipped("sieve_column", &[&set])).unwrap();
+        assert!(
+            run_to(&mut sim, 0.1),
+            "k = {k}: the sieve column stopped itself"
+        );
+        let (q, gradient, head_ratio) = seepage_through_window(&sim);
+        let s = &sim.soil;
+        let lowest = s.position.iter().map(|x| x.y).fold(f64::MAX, f64::min);
+        let top: Vec<usize> = (0..s.len())
+            .filter(|&i| s.initial_position[i].y > 0.68)
+            .collect();
+        let settlement = (top.iter())
+            .map(|&i| s.initial_position[i].y - s.position[i].y)
+            .fold(0.0, f64::max)
+            / sim.spacing();
+        let gamma_b = 0.6 * (2650.0 - 1000.0) * 9.81;
+        let middle: Vec<usize> = (0..s.len())
+            .filter(|&i| {
+                let (x, y) = (s.position[i].x, s.initial_position[i].y);
+                x > 0.04 && x < 0.16 && (y - 0.5).abs() < 0.015
+            })
+            .collect();
+        let ratio = (middle.iter())
+            .map(|&i| {
+                -s.stress[i][(1, 1)] / ((gamma_b + GAMMA_W * gradient) * (0.7 - s.position[i].y))
+            })
+            .sum::<f64>()
+            / middle.len() as f64;
+        println!(
+            "sieve column k = {k}: q/(k i) = {:.4} (i = {gradient:.3}), i/(Δh/L) = {:.4}, \
+             lowest sand {lowest:.4} m, settlement {settlement:.1e} dx, \
+             σ'_v/((γ' + γw i) z) = {ratio:.4} in the middle",
+            q / (k * gradient),
+            gradient / head_ratio
+        );
+        assert!(
+            (q / (k * gradient) - 1.0).abs() < 0.03,
+            "k = {k}: q {q} vs k i"
+        );
+        assert!(
+            (gradient / head_ratio - 1.0).abs() < 0.1,
+            "k = {k}: i {gradient} vs Δh/L {head_ratio}"
+        );
+        assert!(
+            lowest > 0.3,
+            "k = {k}: sand below the sieve's top ({lowest} m)"
+        );
+        assert!(settlement < 0.1, "k = {k}: settlement {settlement} dx");
+        assert!(
+            (ratio - 1.0).abs() < 0.05,
+            "k = {k}: σ'_v {ratio} × (γ' + γw i) z"
+        );
+    }
+}
+
+/// A water body laid over a sieve fills its cells and the sieve keeps all of them (the water
+/// does not see it); over a plain wall the water takes the cells (bodies are laid before the
+/// walls), leaving a hole in the wall, as before.
+#[test]
+fn a_sieve_shares_its_cells_with_the_water_laid_over_it() {
+    let count = |sets: &[&str]| {
+        let sim = Simulation::new(common::shipped("sieve_column", sets)).unwrap();
+        let sieve = sim.walls.sieve.iter().filter(|&&s| s).count();
+        let seen = sim.water_walls.as_ref().map(|w| w.len());
+        (sim.water.len(), sim.walls.len(), sieve, seen)
+    };
+    let (water, walls, sieve, seen) = count(&[]);
+    assert_eq!(sieve, 30, "3 rows of 10 cells");
+    assert_eq!(seen, Some(walls - sieve));
+    let over = count(&["water.0.min=[0.0, 0.24]"]);
+    assert_eq!(over, (water + 30, walls, sieve, seen));
+    let plain = count(&["water.0.min=[0.0, 0.24]", "wall.0.sieve=false"]);
+    assert_eq!(plain, (water + 30, walls - 30, 0, None));
 }
 
 #[test]

@@ -100,6 +100,10 @@ pub struct Simulation {
     /// Present only when the scene has water and porous soil.
     pub coupling: Option<Coupling>,
     pub walls: WallSet<2>,
+    /// The walls the water sees when some are sieves (which hold only the soil); `None`: the
+    /// water sees them all. The coupling gives the porosity beside porous soil to these walls,
+    /// the water's (so `walls.porosity` stays 1 when there are sieves).
+    pub water_walls: Option<WallSet<2>>,
     pub gravity: Vector2<f64>,
     pub time: f64,
     pub steps: u64,
@@ -174,6 +178,7 @@ impl Simulation {
         let (mut soil, mut taken) = build_soil(&scene);
         let water = build_water(&scene, &mut taken, &mut soil);
         let mut walls = build_walls(&scene, &mut taken);
+        let mut water_walls = walls.without_sieves();
         let n = &scene.case.numerics;
         let kernel = Kernel::<2>::new(n.kernel, scene.smoothing_length());
         let dx = scene.spacing();
@@ -203,10 +208,11 @@ impl Simulation {
                 &n.fluid,
                 kernel,
                 dx,
-                walls.len(),
+                water_walls.as_ref().unwrap_or(&walls).len(),
             )
         });
-        let coupling = Coupling::new(&scene, kernel, &soil, &water, &mut walls);
+        let seen_by_water = water_walls.as_mut().unwrap_or(&mut walls);
+        let coupling = Coupling::new(&scene, kernel, &soil, &water, seen_by_water);
         let end = scene.case.time.end;
         let g = &scene.case.physics.gravity;
         let gravity = Vector2::new(g[0], g[1]);
@@ -237,6 +243,7 @@ impl Simulation {
             fluid_stage,
             coupling,
             walls,
+            water_walls,
             time: 0.0,
             steps: 0,
             dt_min: f64::INFINITY,
@@ -410,12 +417,13 @@ impl Simulation {
         let g = self.gravity * self.gravity_scale;
         let cfl = self.scene.case.time.cfl;
         let stable = fluid.stable_dt(&self.water, cfl, g.norm());
+        let walls_for_water = self.water_walls.as_ref().unwrap_or(&self.walls);
         if let Some(coupling) = self.coupling.as_mut() {
-            coupling.update(&mut self.water, &self.soil, &self.walls, self.time);
+            coupling.update(&mut self.water, &self.soil, walls_for_water, self.time);
         }
         let skeleton = self.coupling.as_ref().map(|c| &c.skeleton);
         fluid
-            .step(&mut self.water, &self.walls, &g, (dt, stable), skeleton)
+            .step(&mut self.water, walls_for_water, &g, (dt, stable), skeleton)
             .map_err(|FluidError::Solver(e)| Breakdown::PressureSolve {
                 step: self.steps,
                 message: e.to_string(),

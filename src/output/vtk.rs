@@ -126,7 +126,7 @@ pub fn write_water(path: &Path, water: &FluidSet<2>) -> Result<(), OutputError> 
     write_vtu(path, "water", piece)
 }
 
-/// Writes the wall set (position, extrapolated stress, normal, id).
+/// Writes the wall set (position, extrapolated stress, normal, id, sieve 1 or 0).
 pub fn write_walls(path: &Path, walls: &WallSet<2>) -> Result<(), OutputError> {
     let n = walls.len();
     let comp = |a: usize, b: usize| walls.stress.iter().map(|s| s[(a, b)]).collect();
@@ -141,6 +141,14 @@ pub fn write_walls(path: &Path, walls: &WallSet<2>) -> Result<(), OutputError> {
                 scalar("stress_xy", comp(0, 1)),
                 scalar("stress_zz", comp(2, 2)),
                 Attribute::scalars("id", 1).with_data(walls.id.clone()),
+                scalar(
+                    "sieve",
+                    walls
+                        .sieve
+                        .iter()
+                        .map(|&s| f64::from(u8::from(s)))
+                        .collect(),
+                ),
             ],
             cell: vec![],
         },

@@ -125,6 +125,8 @@ pub struct WallSet<const D: usize> {
     /// Porosity of the mixture cell a wall particle stands for: 1, or that of the porous soil
     /// beside it (set by the coupling), so that pore water by a wall sees grains on both sides.
     pub porosity: Vec<f64>,
+    /// A sieve's particle: it holds the soil, the water does not see it.
+    pub sieve: Vec<bool>,
     pub id: Vec<u32>,
 }
 
@@ -143,7 +145,31 @@ impl<const D: usize> WallSet<D> {
         self.normal[b].dot(&(x - self.position[b])) - self.face_distance[b]
     }
 
-    fn push(&mut self, x: SVector<f64, D>, n: SVector<f64, D>, d: f64, slip: Slip) {
+    /// The walls the water sees: a copy without the sieves' particles, `None` when there are
+    /// none (then the water sees them all).
+    pub fn without_sieves(&self) -> Option<WallSet<D>> {
+        if !self.sieve.contains(&true) {
+            return None;
+        }
+        let keep: Vec<usize> = (0..self.len()).filter(|&b| !self.sieve[b]).collect();
+        fn kept<T: Copy>(v: &[T], keep: &[usize]) -> Vec<T> {
+            keep.iter().map(|&b| v[b]).collect()
+        }
+        Some(WallSet {
+            position: kept(&self.position, &keep),
+            normal: kept(&self.normal, &keep),
+            face_distance: kept(&self.face_distance, &keep),
+            slip: kept(&self.slip, &keep),
+            stress: kept(&self.stress, &keep),
+            velocity: kept(&self.velocity, &keep),
+            porosity: kept(&self.porosity, &keep),
+            sieve: vec![false; keep.len()],
+            id: kept(&self.id, &keep),
+        })
+    }
+
+    fn push(&mut self, x: SVector<f64, D>, n: SVector<f64, D>, d: f64, slip: Slip, sieve: bool) {
+        self.sieve.push(sieve);
         self.id.push(self.position.len() as u32);
         self.position.push(x);
         self.normal.push(n);
@@ -166,6 +192,8 @@ pub struct Claimed {
     cells: HashSet<(i64, i64)>,
     /// Porosity and soil particle of each cell of porous soil.
     porous: HashMap<(i64, i64), (f64, usize)>,
+    /// Cells of free water (a sieve's wall particles may share them).
+    water: HashSet<(i64, i64)>,
 }
 
 impl Claimed {
@@ -248,7 +276,10 @@ pub fn build_water(scene: &Scene, taken: &mut Claimed, soil: &mut SoilSet<2>) ->
                     n
                 }
                 Some(_) => continue,
-                None if taken.claim((i, j)) => 1.0,
+                None if taken.claim((i, j)) => {
+                    taken.water.insert((i, j));
+                    1.0
+                }
                 None => continue,
             };
             water.id.push(water.position.len() as u32);
@@ -264,8 +295,9 @@ pub fn build_water(scene: &Scene, taken: &mut Claimed, soil: &mut SoilSet<2>) ->
     water
 }
 
-/// Builds the wall particles: boxes on the lattice (cells already holding soil or an earlier
-/// wall are skipped), segments as layers behind the segment.
+/// Builds the wall particles: boxes on the lattice (cells already holding soil, water or an
+/// earlier wall are skipped; a sieve box also takes the cells of free water), segments as
+/// layers behind the segment.
 pub fn build_walls(scene: &Scene, taken: &mut Claimed) -> WallSet<2> {
     let dx = scene.spacing();
     let mut walls = WallSet::<2>::default();
@@ -276,6 +308,7 @@ pub fn build_walls(scene: &Scene, taken: &mut Claimed) -> WallSet<2> {
                 max,
                 normal,
                 slip,
+                sieve,
             } => {
                 let n = vec2(*normal);
                 let centre = (vec2(*min) + vec2(*max)) * 0.5;
@@ -288,9 +321,11 @@ pub fn build_walls(scene: &Scene, taken: &mut Claimed) -> WallSet<2> {
                     [min[0], max[1]],
                 ];
                 for (i, j) in LatticePolygon::new(&outline, dx).cells() {
-                    if taken.claim((i, j)) {
+                    // a sieve shares its cells with water (water bodies are laid first)
+                    let water_cell = *sieve && taken.water.remove(&(i, j));
+                    if taken.claim((i, j)) || water_cell {
                         let x = vec2(cell_centre(i, j, dx));
-                        walls.push(x, n, (face - x).dot(&n), *slip);
+                        walls.push(x, n, (face - x).dot(&n), *slip, *sieve);
                     }
                 }
             }
@@ -308,7 +343,7 @@ pub fn build_walls(scene: &Scene, taken: &mut Claimed) -> WallSet<2> {
                     let d = (l as f64 + 0.5) * dx;
                     for k in 0..count {
                         let x = a + t * ((k as f64 + 0.5) * dx) - n * d;
-                        walls.push(x, n, d, *slip);
+                        walls.push(x, n, d, *slip, false);
                     }
                 }
             }

@@ -589,6 +589,10 @@ pub enum WallSpec {
         normal: [f64; 2],
         #[serde(default)]
         slip: Slip,
+        /// A sieve: it holds the soil and the water passes through it (the water does not see
+        /// it, and water bodies fill its cells).
+        #[serde(default)]
+        sieve: bool,
     },
     /// `layers` rows of particles behind the segment from → to; the domain lies on the left of
     /// the direction from → to.

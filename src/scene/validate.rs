@@ -504,10 +504,21 @@ fn check_walls(scene: &Scene) -> Check {
         let key = |k: &str| format!("wall.{i}.{k}");
         match w {
             WallSpec::Box {
-                min, max, normal, ..
+                min,
+                max,
+                normal,
+                sieve,
+                ..
             } => {
                 if !(min[0] < max[0] && min[1] < max[1]) {
                     return fail(key("max"), "a box needs min < max in x and y");
+                }
+                if *sieve && (scene.case.water.is_empty() || scene.case.soil.is_empty()) {
+                    return fail(
+                        key("sieve"),
+                        "a sieve holds the soil and lets the water through: it needs soil and \
+                         water in the scene",
+                    );
                 }
                 let axis = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]];
                 if !axis.contains(normal) {
