@@ -315,6 +315,12 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
             "`physics.hydrostatic_level`: must be a finite height",
         ),
         (
+            "sieve_without_soil",
+            replace("[[soil]]\nmaterial = \"sand\"", "[[water]]")
+                .replace("normal = [0.0, 1.0]", "normal = [0.0, 1.0]\nsieve = true"),
+            "`wall.0.sieve`: a sieve holds the soil and lets the water through",
+        ),
+        (
             "sieve_without_water",
             replace("normal = [0.0, 1.0]", "normal = [0.0, 1.0]\nsieve = true"),
             "`wall.0.sieve`: a sieve holds the soil and lets the water through",
