@@ -339,16 +339,7 @@ fn bad_case_files_are_refused_with_exit_code_2_and_nothing_written() {
     let exe = env!("CARGO_BIN_EXE_geosph");
     // the good case itself runs (so each failure below comes from its one edit)
     let good = common::write_case(&dir, "good", GOOD);
-    let status = Command::new(exe)
-        .args(["check"])
-        .arg(&good)
-        .output()
-        .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    common::geosph(&["check", good.to_str().unwrap()]);
     let cases = bad_cases();
     assert!(cases.len() >= 10);
     for (name, text, expected) in cases {

@@ -317,23 +317,15 @@ fn the_time_step_is_set_by_the_soil_or_by_the_water() {
         "{}/cases/terzaghi_consolidation.toml",
         env!("CARGO_MANIFEST_DIR")
     );
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_geosph"))
-        .args([
-            "run",
-            &case,
-            "--quiet",
-            "--set",
-            "time.max_steps=10",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::geosph(&[
+        "run",
+        &case,
+        "--quiet",
+        "--set",
+        "time.max_steps=10",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
     let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
     let summary: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(summary["time_step_limit"], "soil_wave_speed");
