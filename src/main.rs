@@ -43,6 +43,10 @@ enum Command {
         method: FosMethod,
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Bishop: the pore pressure from a run's water (its output folder, and the time of
+        /// the frame to take, nearest; default the last) instead of the case's water level.
+        #[arg(long, value_name = "DIR[:TIME]")]
+        pore_pressure_from: Option<String>,
         /// Worker threads for the SPH trials (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -109,17 +113,42 @@ fn default_out(case: &Path) -> PathBuf {
     PathBuf::from("out").join(stem)
 }
 
-fn fos_bishop(scene: &Scene) -> Result<String, StabilityError> {
-    use geosph::stability::{bishop, section};
-    let sec = section::section_of(scene)?;
+/// `DIR[:TIME]`: the folder and, when the text after the last ':' is a number, the time.
+fn run_and_time(arg: &str) -> (PathBuf, Option<f64>) {
+    match arg.rsplit_once(':') {
+        Some((dir, t)) if t.parse::<f64>().is_ok() => (PathBuf::from(dir), t.parse().ok()),
+        _ => (PathBuf::from(arg), None),
+    }
+}
+
+/// Why `geosph fos` has no answer: the case's (named by the caller) or the run's read back.
+enum FosError {
+    Case(StabilityError),
+    Run(geosph::output::read_back::ReadError),
+}
+
+fn fos_bishop(scene: &Scene, pore_pressure_from: Option<&str>) -> Result<String, FosError> {
+    use geosph::output::read_back;
+    use geosph::stability::{bishop, pore_field::PoreField, section};
+    let mut sec = section::section_of(scene).map_err(FosError::Case)?;
+    let mut source = serde_json::Value::Null;
+    if let Some(arg) = pore_pressure_from {
+        let (dir, time) = run_and_time(arg);
+        let frame =
+            read_back::frame_near(&dir, "water", "pressure", time).map_err(FosError::Run)?;
+        let samples: Vec<([f64; 2], f64)> = frame.position.into_iter().zip(frame.values).collect();
+        sec.pore_field = Some(PoreField::from_samples(&samples, scene.spacing()));
+        source = serde_json::json!({ "run": dir, "time": frame.time, "particles": samples.len() });
+    }
     let r = bishop::critical_circle(&sec, &bishop::default_search(&sec))
-        .ok_or(StabilityError::NoSlipCircle)?;
+        .ok_or(FosError::Case(StabilityError::NoSlipCircle))?;
     Ok(serde_json::json!({
         "method": "bishop",
         "fos": r.fos,
         "circle": { "xc": r.circle.xc, "yc": r.circle.yc, "r": r.circle.r },
         "entry_x": r.entry[0],
         "exit_x": r.exit[0],
+        "pore_pressure_from": source,
     })
     .to_string())
 }
@@ -202,6 +231,7 @@ fn main() -> ExitCode {
             case,
             method,
             set,
+            pore_pressure_from,
             threads,
         } => {
             set_threads(threads);
@@ -209,9 +239,10 @@ fn main() -> ExitCode {
                 Ok(s) => s,
                 Err(code) => return code,
             };
-            let answer = match method {
-                FosMethod::Bishop => fos_bishop(&scene),
-                FosMethod::Srm => fos_srm(&scene),
+            let answer = match (method, &pore_pressure_from) {
+                (FosMethod::Bishop, from) => fos_bishop(&scene, from.as_deref()),
+                (FosMethod::Srm, None) => fos_srm(&scene).map_err(FosError::Case),
+                (FosMethod::Srm, Some(_)) => Err(FosError::Case(StabilityError::WaterInTrials)),
             };
             match answer {
                 Ok(json) => {
@@ -221,8 +252,9 @@ fn main() -> ExitCode {
                 Err(e) => {
                     match e {
                         // a refused trial case names its file itself
-                        StabilityError::Trial(e) => eprintln!("error: {e}"),
-                        e => eprintln!("error: {}: {e}", case.display()),
+                        FosError::Case(StabilityError::Trial(e)) => eprintln!("error: {e}"),
+                        FosError::Case(e) => eprintln!("error: {}: {e}", case.display()),
+                        FosError::Run(e) => eprintln!("error: {e}"),
                     }
                     ExitCode::from(EXIT_BAD_INPUT)
                 }

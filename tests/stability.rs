@@ -84,16 +84,22 @@ fn strength_reduction_on_griffiths_lane_at_coarse_spacing() {
     );
 }
 
-/// A slope case with a water table gives Bishop its phreatic surface and saturated unit weight:
-/// the water-table slope's F is the dry slope's lowered by the pore pressure (the same section
-/// with the line by hand, `bishop::tests::phreatic_line_lowers_fos`, gives 1.03 against 1.38);
-/// free water over a slope is refused, and so is water in the SPH strength reduction.
+/// A slope case with a water table gives Bishop its phreatic surface, the dry unit weight
+/// (1 − n) ρs g above it and the saturated one below (the dry Griffiths & Lane slope's): the
+/// water-table slope's F is the dry slope's lowered by the pore pressure. Still water over the
+/// whole slope (`submerged_slope`) gives the factor of the submerged unit weight; water that
+/// does not span the soil is refused, and so is water in the SPH strength reduction.
 #[test]
-fn bishop_takes_the_cases_phreatic_surface_and_refuses_free_water() {
+fn bishop_takes_the_cases_water_level_and_refuses_other_free_water() {
     let dry = section::section_of(&common::shipped("griffiths_lane_1999_ex1", &[])).unwrap();
     let wet = section::section_of(&common::shipped("water_table_slope", &[])).unwrap();
     assert!(wet.phreatic_line.is_some());
-    assert!((wet.layers[0].unit_weight / dry.layers[0].unit_weight - 1.0).abs() < 1e-3);
+    let (gamma_sat, gamma_w) = (
+        wet.layers[0].saturated_unit_weight.unwrap(),
+        wet.unit_weight_water,
+    );
+    assert!((gamma_sat / dry.layers[0].unit_weight - 1.0).abs() < 1e-3);
+    assert!((wet.layers[0].unit_weight / (gamma_sat - 0.4 * gamma_w) - 1.0).abs() < 1e-9);
     let f = |s: &bishop::SlopeSection| {
         bishop::critical_circle(s, &bishop::default_search(s))
             .unwrap()
@@ -101,11 +107,81 @@ fn bishop_takes_the_cases_phreatic_surface_and_refuses_free_water() {
     };
     let (f_dry, f_wet) = (f(&dry), f(&wet));
     assert!(f_wet < 0.8 * f_dry, "wet {f_wet} vs dry {f_dry}");
-    let submerged = common::shipped("submerged_slope", &[]);
-    let err = section::section_of(&submerged).unwrap_err().to_string();
+    let submerged = section::section_of(&common::shipped("submerged_slope", &[])).unwrap();
+    let mut buoyant = submerged.clone();
+    buoyant.phreatic_line = None;
+    buoyant.layers[0].unit_weight = gamma_sat - gamma_w;
+    buoyant.layers[0].saturated_unit_weight = None;
+    let (f_submerged, f_buoyant) = (f(&submerged), f(&buoyant));
+    println!("Bishop: dry {f_dry:.4}, water table {f_wet:.4}, submerged {f_submerged:.4}, γ' {f_buoyant:.4}");
+    assert!(
+        (f_submerged / f_buoyant - 1.0).abs() < 1e-4,
+        "{f_submerged} vs {f_buoyant}"
+    );
+    let reservoir = common::shipped("submerged_slope", &["water.0.min=[20.0, 0.0]"]);
+    let err = section::section_of(&reservoir).unwrap_err().to_string();
     assert!(err.contains("free water"), "{err}");
     let err = srm::strength_reduction(&common::shipped("water_table_slope", &[]), 0.02)
         .unwrap_err()
         .to_string();
     assert!(err.contains("water"), "{err}");
+}
+
+/// `geosph fos --pore-pressure-from DIR[:TIME]` reads a coupled run's water frame: at t = 0 the
+/// run's pressure is still zero everywhere (the solve has not run), so F is that of the
+/// section without pore water (γw = 0: no pond, no u); at the end it holds the run's u, and F
+/// is near the hydrostatic answer (the sampled field of a hydrostatic u reproduces it exactly:
+/// `bishop::tests`, `pore_field::tests`).
+#[test]
+fn fos_reads_the_pore_pressure_of_a_coupled_run() {
+    let dir = common::temp_dir("fos_pore_pressure_from");
+    let out = dir.to_str().unwrap();
+    let case = "cases/submerged_slope.toml";
+    let end = [
+        "--set",
+        "time.end=0.05",
+        "--set",
+        "time.output_interval=0.05",
+    ];
+    common::geosph(&[&["run", case, "--quiet", "--out", out][..], &end[..]].concat());
+    let fos = |from: &str| -> serde_json::Value {
+        let stdout = common::geosph(&["fos", case, "--pore-pressure-from", from]).stdout;
+        serde_json::from_slice(&stdout).unwrap()
+    };
+    let (start, last) = (fos(&format!("{out}:0")), fos(out));
+    assert_eq!(start["pore_pressure_from"]["time"].as_f64(), Some(0.0));
+    assert_eq!(last["pore_pressure_from"]["time"].as_f64(), Some(0.05));
+    let scene = common::shipped("submerged_slope", &[]);
+    let mut no_water = section::section_of(&scene).unwrap();
+    let hydrostatic = bishop::critical_circle(&no_water, &bishop::default_search(&no_water))
+        .unwrap()
+        .fos;
+    no_water.unit_weight_water = 0.0;
+    let unloaded = bishop::critical_circle(&no_water, &bishop::default_search(&no_water))
+        .unwrap()
+        .fos;
+    let (f_start, f_last) = (
+        start["fos"].as_f64().unwrap(),
+        last["fos"].as_f64().unwrap(),
+    );
+    println!("F: run's u at 0 {f_start:.4} (no water {unloaded:.4}), at 0.05 s {f_last:.4} (hydrostatic {hydrostatic:.4})");
+    assert!(
+        (f_start / unloaded - 1.0).abs() < 1e-9,
+        "{f_start} vs {unloaded}"
+    );
+    assert!(
+        (f_last / hydrostatic - 1.0).abs() < 0.05,
+        "{f_last} vs {hydrostatic}"
+    );
+    let missing = Command::new(env!("CARGO_BIN_EXE_geosph"))
+        .args([
+            "fos",
+            case,
+            "--pore-pressure-from",
+            &format!("{out}/nowhere"),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("cannot read the run"));
 }

@@ -4,6 +4,7 @@
 pub mod plot;
 pub mod probes;
 pub mod progress;
+pub mod read_back;
 pub mod vtk;
 
 use crate::particles::SoilSet;

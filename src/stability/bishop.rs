@@ -20,19 +20,23 @@
 //!   bottom of the last layer (when that bottom is given and lies above the firm base) is
 //!   treated as firm too: a circle whose slice base lies below it is rejected (checked at
 //!   the slice base mid-points).
-//! * Pore pressure is hydrostatic below the phreatic line, `u = gamma_w (y_p - y)` where
-//!   positive. Ponded water is not modelled: the phreatic head is capped at the ground
-//!   surface. The same unit weight is used above and below the phreatic line.
+//! * Total stress. A layer weighs `unit_weight` above the phreatic line and
+//!   `saturated_unit_weight` below it. The pore pressure is `u = gamma_w (y_p - y)` where
+//!   positive, or, where the section carries a sampled [`PoreField`] (a coupled run's water
+//!   pressure), that field's value (suction ignored). Where the pore pressure at the ground is
+//!   positive (the phreatic line above the ground: a pond), the water presses on the ground
+//!   normal to it: its vertical part `p b` adds to the slice's weight, its horizontal part
+//!   `p dy` enters the moment equation about the circle centre.
 //!
 //! # Method
 //!
 //! The slip mass between the circle's entry (crest side) and exit (toe side) is cut into
 //! vertical slices. Slice edges are placed where the slip circle crosses a layer boundary,
 //! so each slice base lies in one layer; the rest of the base is divided evenly. A slice's
-//! weight `W` is the integral over its width of the unit weight of every layer in the
-//! column between the slip surface and the ground surface (3-point Gauss-Legendre on each
-//! piece between kinks of the layer geometry, so it is exact up to the curvature of the
-//! arc). Base inclination, pore pressure and strength are taken at the base mid-point.
+//! weight `W` (with the pond on it), its moment about the circle centre, and the pore-water
+//! force on its base `U = int u dx` are integrals over its width (3-point Gauss-Legendre on
+//! each piece between kinks of the layered and phreatic geometry, so they are exact up to the
+//! curvature of the arc). Base inclination and strength are taken at the base mid-point.
 //!
 //! Bishop's simplified method (Bishop, A. W. (1955), "The use of the slip circle in the
 //! stability analysis of slopes", Géotechnique 5(1):7-17) neglects the vertical
@@ -40,13 +44,17 @@
 //! vertical equilibrium of each slice:
 //!
 //! ```text
-//!     F = sum[ (c b + (W - u b) tan phi) / m_alpha ] / sum[ W sin alpha ],
+//!     F = sum[ (c b + (W - U) tan phi) / m_alpha ] / (sum[ M_W ] + M_p) / R,
 //!     m_alpha = cos alpha + sin alpha tan phi / F,
 //! ```
 //!
-//! where `b` is the slice width and `alpha` the base inclination (positive where the base
-//! descends towards the toe). The equation is solved by fixed-point iteration from `F = 1`
-//! until `|dF| < 1e-6`. The effective normal term `W - u b` is floored at zero (no tension).
+//! where `b` is the slice width, `alpha` the base inclination (positive where the base
+//! descends towards the toe), `M_W = int w (x_c - x) dx` the moment of the slice's weight
+//! (`W R sin alpha` for a weight acting at the base mid-point) and `M_p = int p (y_c - y_g)
+//! y_g' dx` that of the pond's horizontal push on the ground `y_g(x)`. With the slope under
+//! still water the pond and the base pore pressure add up to the buoyancy, and F is that of
+//! the submerged unit weight. The equation is solved by fixed-point iteration from `F = 1`
+//! until `|dF| < 1e-6`. The effective normal term `W - U` is floored at zero (no tension).
 //!
 //! **`m_alpha` guard.** For bases that rise steeply towards the exit (`alpha` strongly
 //! negative) `m_alpha` tends to zero and the base normal force, hence `F`, becomes
@@ -68,6 +76,7 @@
 //! without shrinking (at most `refinements` times), so the search can leave its initial
 //! grid.
 
+pub use super::pore_field::PoreField;
 use crate::scene::polyline::{height_at, is_function_of_x};
 use serde::{Deserialize, Serialize};
 
@@ -106,8 +115,11 @@ pub struct SoilLayer {
     pub cohesion: f64,
     /// Effective friction angle phi' (degrees).
     pub friction_angle_deg: f64,
-    /// Unit weight (N/m^3), used above and below the phreatic line.
+    /// Unit weight (N/m^3) above the phreatic line.
     pub unit_weight: f64,
+    /// Unit weight (N/m^3) below the phreatic line; `None`: `unit_weight` there too.
+    #[serde(default)]
+    pub saturated_unit_weight: Option<f64>,
 }
 
 /// A 2D slope cross-section facing `+x`.
@@ -125,6 +137,10 @@ pub struct SlopeSection {
     /// Unit weight of water (N/m^3).
     #[serde(default = "default_unit_weight_water")]
     pub unit_weight_water: f64,
+    /// Pore pressure sampled from a run; where given it replaces the phreatic line's
+    /// hydrostatic `u` (the line still parts the dry unit weights from the saturated ones).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pore_field: Option<PoreField>,
 }
 
 impl SlopeSection {
@@ -144,10 +160,12 @@ impl SlopeSection {
                 cohesion,
                 friction_angle_deg,
                 unit_weight,
+                saturated_unit_weight: None,
             }],
             firm_base_y,
             phreatic_line: None,
             unit_weight_water: UNIT_WEIGHT_WATER,
+            pore_field: None,
         }
     }
 }
@@ -215,6 +233,14 @@ pub fn factor_of_safety(section: &SlopeSection, circle: &Circle, slices: usize) 
     Model::new(section)?
         .evaluate(circle, slices)
         .map(|trial| trial.fos)
+}
+
+/// The slices of one circle's slip mass with their loads (`None` as for [`factor_of_safety`]
+/// before the iteration).
+pub fn slices(section: &SlopeSection, circle: &Circle, slices: usize) -> Option<Vec<Slice>> {
+    Model::new(section)?
+        .slices(circle, slices)
+        .map(|(_, _, s)| s)
 }
 
 /// Searches for the circle with the smallest factor of safety (see the module docs).
@@ -380,6 +406,37 @@ struct Soil {
     cohesion: f64,
     tan_phi: f64,
     unit_weight: f64,
+    saturated_unit_weight: f64,
+}
+
+/// The integrals over (a piece of) one slice's width.
+#[derive(Clone, Copy, Default, Debug, PartialEq)]
+pub struct SliceLoads {
+    /// Weight of the soil column and the pond on it, `W` (N/m).
+    pub weight: f64,
+    /// Its moment about the circle centre, `int w (x_c - x) dx` (N m/m).
+    pub weight_moment: f64,
+    /// The pond's horizontal push on the ground, its moment about the circle centre (N m/m).
+    pub pond_moment: f64,
+    /// Pore-water force on the base, `U = int u dx` (N/m).
+    pub pore_force: f64,
+}
+
+impl std::ops::AddAssign for SliceLoads {
+    fn add_assign(&mut self, o: Self) {
+        self.weight += o.weight;
+        self.weight_moment += o.weight_moment;
+        self.pond_moment += o.pond_moment;
+        self.pore_force += o.pore_force;
+    }
+}
+
+/// One slice of a trial circle: its edges and loads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Slice {
+    /// Left and right edge `x` (m).
+    pub x: [f64; 2],
+    pub loads: SliceLoads,
 }
 
 /// What one slice base contributes to the Bishop sums.
@@ -405,6 +462,7 @@ struct Model<'a> {
     bottoms: Vec<Vec<[f64; 2]>>,
     soils: Vec<Soil>,
     phreatic: Option<&'a [[f64; 2]]>,
+    pore_field: Option<&'a PoreField>,
     unit_weight_water: f64,
     firm_base_y: f64,
     /// Sorted x of every kink of the layered geometry (vertices and crossings).
@@ -431,9 +489,11 @@ impl<'a> Model<'a> {
         let mut soils = Vec::with_capacity(section.layers.len());
         for layer in &section.layers {
             let phi = layer.friction_angle_deg;
+            let saturated = layer.saturated_unit_weight.unwrap_or(layer.unit_weight);
             let valid = finite_non_negative(layer.cohesion)
                 && (0.0..90.0).contains(&phi)
-                && finite_non_negative(layer.unit_weight);
+                && finite_non_negative(layer.unit_weight)
+                && finite_non_negative(saturated);
             if !valid {
                 return None;
             }
@@ -441,6 +501,7 @@ impl<'a> Model<'a> {
                 cohesion: layer.cohesion,
                 tan_phi: phi.to_radians().tan(),
                 unit_weight: layer.unit_weight,
+                saturated_unit_weight: saturated,
             });
             let mut bottom = if layer.bottom.is_empty() {
                 vec![[x0, section.firm_base_y], [xn, section.firm_base_y]]
@@ -466,6 +527,12 @@ impl<'a> Model<'a> {
                 polyline_crossings(upper, bottom, &mut kinks);
             }
         }
+        if let Some(line) = phreatic {
+            kinks.extend(line.iter().map(|p| p[0]));
+            for boundary in bottoms.iter().map(Vec::as_slice).chain([surface]) {
+                polyline_crossings(boundary, line, &mut kinks);
+            }
+        }
         kinks.retain(|x| (x0..=xn).contains(x));
         let y_span = surface
             .iter()
@@ -478,6 +545,7 @@ impl<'a> Model<'a> {
             bottoms,
             soils,
             phreatic,
+            pore_field: section.pore_field.as_ref(),
             unit_weight_water: section.unit_weight_water,
             firm_base_y: section.firm_base_y,
             kinks,
@@ -533,31 +601,53 @@ impl<'a> Model<'a> {
             .max_by(|a, b| (a.1 - a.0).total_cmp(&(b.1 - b.0)))
     }
 
-    /// Weight per unit width of the soil column above the arc level `y_arc` at `x`.
+    /// Weight per unit width of the soil column above the arc level `y_arc` at `x` (dry
+    /// above the phreatic line, saturated below it), and of the pond on it.
     fn column_load(&self, x: f64, y_arc: f64) -> f64 {
         let mut top = height_at(self.surface, x);
-        let mut load = 0.0;
+        let y_p = self.phreatic.map_or(f64::NEG_INFINITY, |p| height_at(p, x));
+        let mut load = self.pore_pressure(x, top);
         for (soil, bottom) in self.soils.iter().zip(&self.bottoms) {
             if top <= y_arc {
                 break;
             }
             let bot = height_at(bottom, x).min(top);
-            load += soil.unit_weight * (top - bot.max(y_arc));
+            let low = bot.max(y_arc);
+            let wet_top = y_p.clamp(low, top);
+            load +=
+                soil.unit_weight * (top - wet_top) + soil.saturated_unit_weight * (wet_top - low);
             top = bot;
         }
         load
     }
 
-    fn column_weight(&self, c: &Circle, a: f64, b: f64) -> f64 {
-        let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-        GAUSS3
-            .iter()
-            .map(|&(t, w)| {
-                let x = mid + half * t;
-                w * self.column_load(x, arc_y(c, x))
-            })
-            .sum::<f64>()
-            * half
+    /// The loads of the piece `a..b` of a slice (the ground is straight on it). A sampled u
+    /// is integrated on sub-pieces a quarter of its grid spacing long (it has kinks between
+    /// the nodes and where it turns to suction).
+    fn column_loads(&self, c: &Circle, a: f64, b: f64) -> SliceLoads {
+        let parts = self.pore_field.map_or(1, |f| {
+            ((b - a) / (0.25 * f.spacing)).ceil().max(1.0) as usize
+        });
+        let ground_slope = (height_at(self.surface, b) - height_at(self.surface, a)) / (b - a);
+        let half = 0.5 * (b - a) / parts as f64;
+        let mut loads = SliceLoads::default();
+        for (part, &(t, w)) in (0..parts).flat_map(|k| GAUSS3.iter().map(move |g| (k, g))) {
+            let x = a + (2 * part + 1) as f64 * half + half * t;
+            let y_arc = arc_y(c, x);
+            let ground = height_at(self.surface, x);
+            let load = w * half * self.column_load(x, y_arc);
+            loads += SliceLoads {
+                weight: load,
+                weight_moment: load * (c.xc - x),
+                pond_moment: w
+                    * half
+                    * self.pore_pressure(x, ground)
+                    * ground_slope
+                    * (c.yc - ground),
+                pore_force: w * half * self.pore_pressure(x, y_arc),
+            };
+        }
+        loads
     }
 
     /// The layer containing the point, or `None` below the deepest layer.
@@ -573,11 +663,14 @@ impl<'a> Model<'a> {
         None
     }
 
+    /// `u` at the point: the sampled field's where there is one, else hydrostatic below the
+    /// phreatic line; never below zero.
     fn pore_pressure(&self, x: f64, y: f64) -> f64 {
-        self.phreatic.map_or(0.0, |p| {
-            let head = height_at(p, x).min(height_at(self.surface, x)) - y;
-            self.unit_weight_water * head.max(0.0)
-        })
+        match (self.pore_field, self.phreatic) {
+            (Some(field), _) => field.at(x, y).max(0.0),
+            (None, Some(p)) => self.unit_weight_water * (height_at(p, x) - y).max(0.0),
+            (None, None) => 0.0,
+        }
     }
 
     /// Slice edges: `slices` spread over the stretches of base between layer crossings.
@@ -615,40 +708,56 @@ impl<'a> Model<'a> {
         edges
     }
 
-    fn evaluate(&self, c: &Circle, slices: usize) -> Option<Trial> {
+    /// The slices of the mass the circle cuts, with their loads (`None`: no slip mass).
+    fn slices(&self, c: &Circle, slices: usize) -> Option<(f64, f64, Vec<Slice>)> {
         if !(c.r > 0.0 && c.r.is_finite() && c.xc.is_finite() && c.yc.is_finite()) {
             return None;
         }
         let (entry, exit) = self.slip_mass(c)?;
         let edges = self.slice_edges(c, entry, exit, slices.max(1));
-        let breaks = &self.kinks[self.kinks.partition_point(|x| *x <= entry)
-            ..self.kinks.partition_point(|x| *x < exit)];
+        // the geometry's kinks, and where the base crosses the phreatic line (u's kink there)
+        let mut breaks = self.kinks[self.kinks.partition_point(|x| *x <= entry)
+            ..self.kinks.partition_point(|x| *x < exit)]
+            .to_vec();
+        if let Some(line) = self.phreatic {
+            arc_crossings(line, c, &mut breaks);
+            breaks.retain(|x| entry < *x && *x < exit);
+            sort_dedup(&mut breaks, self.eps);
+        }
         let mut next_break = 0;
-        let mut driving = 0.0;
-        let mut bases = Vec::with_capacity(edges.len());
+        let mut out = Vec::with_capacity(edges.len());
         for w in edges.windows(2) {
             let (xa, xb) = (w[0], w[1]);
-            let mut weight = 0.0;
+            let mut loads = SliceLoads::default();
             let mut start = xa;
             while next_break < breaks.len() && breaks[next_break] < xb {
                 if breaks[next_break] > start {
-                    weight += self.column_weight(c, start, breaks[next_break]);
+                    loads += self.column_loads(c, start, breaks[next_break]);
                     start = breaks[next_break];
                 }
                 next_break += 1;
             }
-            weight += self.column_weight(c, start, xb);
-            let (xm, width) = (0.5 * (xa + xb), xb - xa);
+            loads += self.column_loads(c, start, xb);
+            out.push(Slice { x: [xa, xb], loads });
+        }
+        Some((entry, exit, out))
+    }
+
+    fn evaluate(&self, c: &Circle, slices: usize) -> Option<Trial> {
+        let (entry, exit, slices) = self.slices(c, slices)?;
+        let mut driving = 0.0;
+        let mut bases = Vec::with_capacity(slices.len());
+        for slice in &slices {
+            let [xa, xb] = slice.x;
+            let (xm, width, loads) = (0.5 * (xa + xb), xb - xa, &slice.loads);
             let y_base = arc_y(c, xm);
-            let sin_a = (c.xc - xm) / c.r;
-            let cos_a = (c.yc - y_base) / c.r;
-            driving += weight * sin_a;
+            driving += (loads.weight_moment + loads.pond_moment) / c.r;
             let soil = self.soil_at(xm, y_base)?;
-            let effective = (weight - self.pore_pressure(xm, y_base) * width).max(0.0);
+            let effective = (loads.weight - loads.pore_force).max(0.0);
             bases.push(BaseSlice {
                 numerator: soil.cohesion * width + effective * soil.tan_phi,
-                sin_a,
-                cos_a,
+                sin_a: (c.xc - xm) / c.r,
+                cos_a: (c.yc - y_base) / c.r,
                 tan_phi: soil.tan_phi,
             });
         }
@@ -901,6 +1010,7 @@ mod tests {
                 cohesion: c1,
                 friction_angle_deg: 0.0,
                 unit_weight: g1,
+                saturated_unit_weight: None,
             },
             SoilLayer {
                 name: "lower".into(),
@@ -908,6 +1018,7 @@ mod tests {
                 cohesion: c2,
                 friction_angle_deg: 0.0,
                 unit_weight: g2,
+                saturated_unit_weight: None,
             },
         ];
         // The arc is above y = 5 where |angle| > acos((yc - 5) / r); only on the crest side.
@@ -1036,6 +1147,7 @@ mod tests {
                     cohesion: 5.0 * KPA,
                     friction_angle_deg: 0.0,
                     unit_weight: 20.0 * KN,
+                    saturated_unit_weight: None,
                 },
                 SoilLayer {
                     name: "toe zone".into(),
@@ -1043,11 +1155,13 @@ mod tests {
                     cohesion: 5.0 * KPA,
                     friction_angle_deg,
                     unit_weight: 20.0 * KN,
+                    saturated_unit_weight: None,
                 },
             ],
             firm_base_y: -200.0,
             phreatic_line: None,
             unit_weight_water: UNIT_WEIGHT_WATER,
+            pore_field: None,
         };
         let f_undrained = factor_of_safety(&toe_zone(0.0), &circle, 50).expect("phi = 0");
         assert!(f_undrained < 0.5, "{f_undrained}");
@@ -1109,6 +1223,140 @@ mod tests {
         let mut low = dry.clone();
         low.phreatic_line = Some(vec![[0.0, -1.0], [44.0, -1.0]]);
         assert_eq!(factor_of_safety(&low, &critical.circle, 50), Some(f_dry));
+    }
+
+    /// Under still water above the crest (every circle submerged) total stress with the pond
+    /// on the face gives the factor of the submerged unit weight γ' = γsat − γw: the pond's
+    /// vertical and horizontal push and the base pore force add up to the buoyancy. Without
+    /// the pond's horizontal part, or with u capped at the ground, it does not.
+    #[test]
+    fn a_submerged_slope_has_the_factor_of_its_submerged_unit_weight() {
+        let (gamma_sat, gamma_w) = (20.0 * KN, UNIT_WEIGHT_WATER);
+        let mut wet = griffiths_lane();
+        wet.layers[0].unit_weight = 17.0 * KN; // above the water: unused here
+        wet.layers[0].saturated_unit_weight = Some(gamma_sat);
+        wet.phreatic_line = Some(vec![[0.0, 11.0], [44.0, 11.0]]);
+        let mut buoyant = griffiths_lane();
+        buoyant.layers[0].unit_weight = gamma_sat - gamma_w;
+        let f_wet = critical_circle(&wet, &default_search(&wet)).expect("submerged");
+        let f_buoyant = critical_circle(&buoyant, &default_search(&buoyant)).expect("buoyant");
+        report("submerged griffiths_lane", &f_wet);
+        report("griffiths_lane with γ'", &f_buoyant);
+        assert!((f_wet.fos / f_buoyant.fos - 1.0).abs() < 1e-4);
+        let circle = f_buoyant.circle;
+        let same = factor_of_safety(&wet, &circle, 50).expect("submerged circle");
+        let reference = factor_of_safety(&buoyant, &circle, 50).expect("circle");
+        assert!(
+            (same / reference - 1.0).abs() < 1e-9,
+            "{same} vs {reference}"
+        );
+        // the pond's horizontal push is what balances the weight of the water on the face
+        let slices = slices(&wet, &circle, 50).expect("slices");
+        let pond: f64 = slices.iter().map(|s| s.loads.pond_moment).sum();
+        let weight: f64 = slices.iter().map(|s| s.loads.weight_moment).sum();
+        assert!(pond < -0.05 * weight, "pond {pond} vs weight {weight}");
+    }
+
+    /// A water table below the slip mass, given or not, changes nothing.
+    #[test]
+    fn a_water_table_below_the_toe_is_the_dry_answer() {
+        let dry = griffiths_lane();
+        let mut low = dry.clone();
+        low.layers[0].saturated_unit_weight = Some(21.0 * KN);
+        low.phreatic_line = Some(vec![[0.0, -3.0], [44.0, -3.0]]);
+        let (a, b) = (
+            critical_circle(&dry, &default_search(&dry)).expect("dry"),
+            critical_circle(&low, &default_search(&low)).expect("low water"),
+        );
+        assert_eq!(a.fos, b.fos);
+    }
+
+    /// One circle's slices, partly ponded (the toe under water to y = 3 m) and with a
+    /// non-hydrostatic pore pressure u = γw (3 − y) + 500 (x − 20) Pa sampled on a grid: each
+    /// slice's weight, moments and base force against the same integrals by a fine midpoint
+    /// rule written out here, and F against Bishop's equation solved on those.
+    #[test]
+    fn slice_loads_match_a_hand_calculation_with_a_pond_and_a_sampled_u() {
+        let (gamma, gamma_sat, gw) = (17.0 * KN, 20.0 * KN, UNIT_WEIGHT_WATER);
+        let u = |x: f64, y: f64| (gw * (3.0 - y) + 500.0 * (x - 20.0)).max(0.0);
+        let ground = |x: f64| {
+            if x < 12.0 {
+                10.0
+            } else if x < 32.0 {
+                10.0 - (x - 12.0) / 2.0
+            } else {
+                0.0
+            }
+        };
+        let ground_slope = |x: f64| if (12.0..32.0).contains(&x) { -0.5 } else { 0.0 };
+        let mut s = griffiths_lane();
+        s.firm_base_y = -10.0;
+        s.layers[0].unit_weight = gamma;
+        s.layers[0].saturated_unit_weight = Some(gamma_sat);
+        s.phreatic_line = Some(vec![[0.0, 3.0], [44.0, 3.0]]);
+        let mut samples = Vec::new();
+        for j in 0..=100 {
+            for i in 0..=200 {
+                let x = [-2.0 + 0.25 * i as f64, -12.0 + 0.25 * j as f64];
+                samples.push((x, gw * (3.0 - x[1]) + 500.0 * (x[0] - 20.0)));
+            }
+        }
+        s.pore_field = Some(PoreField::from_samples(&samples, 0.25));
+        let c = hand_circle();
+        let got = slices(&s, &c, 50).expect("slices");
+        let mut bases = Vec::new();
+        let mut driving = 0.0;
+        for slice in &got {
+            let [a, b] = slice.x;
+            let n = 20_000;
+            let h = (b - a) / n as f64;
+            let mut hand = SliceLoads::default();
+            for k in 0..n {
+                let x = a + (k as f64 + 0.5) * h;
+                let (g, y) = (ground(x), arc_y(&c, x));
+                let w = gamma * (g - g.min(3.0).max(y))
+                    + gamma_sat * (g.min(3.0) - y).max(0.0)
+                    + u(x, g);
+                hand += SliceLoads {
+                    weight: w * h,
+                    weight_moment: w * (c.xc - x) * h,
+                    pond_moment: u(x, g) * ground_slope(x) * (c.yc - g) * h,
+                    pore_force: u(x, y) * h,
+                };
+            }
+            let scale = hand.weight.max(1.0);
+            let close = |p: f64, q: f64, unit: f64| (p - q).abs() < 1e-4 * unit;
+            let l = &slice.loads;
+            assert!(close(l.weight, hand.weight, scale), "{l:?} vs {hand:?}");
+            assert!(
+                close(l.pore_force, hand.pore_force, scale),
+                "{l:?} vs {hand:?}"
+            );
+            assert!(
+                close(l.weight_moment, hand.weight_moment, scale * c.r),
+                "{l:?} vs {hand:?}"
+            );
+            assert!(
+                close(l.pond_moment, hand.pond_moment, scale * c.r),
+                "{l:?} vs {hand:?}"
+            );
+            let xm = 0.5 * (a + b);
+            let tan_phi = 20f64.to_radians().tan();
+            driving += (hand.weight_moment + hand.pond_moment) / c.r;
+            bases.push(BaseSlice {
+                numerator: 10.0 * KPA * (b - a)
+                    + (hand.weight - hand.pore_force).max(0.0) * tan_phi,
+                sin_a: (c.xc - xm) / c.r,
+                cos_a: (c.yc - arc_y(&c, xm)) / c.r,
+                tan_phi,
+            });
+        }
+        let pond: f64 = got.iter().map(|s| s.loads.pond_moment).sum();
+        assert!(pond < 0.0, "the toe is ponded: {pond}");
+        let expected = bishop_iteration(&bases, driving).expect("hand F");
+        let fos = factor_of_safety(&s, &c, 50).expect("F");
+        println!("ponded, sampled u: F = {fos:.6}, by hand {expected:.6}");
+        assert!((fos / expected - 1.0).abs() < 1e-4, "{fos} vs {expected}");
     }
 
     /// Runs the search from the default grid and from `other`; F must agree within 0.2 %

@@ -2,6 +2,7 @@
 //! it can check it) and SPH shear-strength reduction.
 
 pub mod bishop;
+pub mod pore_field;
 pub mod section;
 pub mod srm;
 
@@ -16,12 +17,12 @@ pub enum StabilityError {
     SeveralMaterials,
     #[error("the soil is linear elastic: it has no strength to reduce")]
     NoStrength,
-    /// Free water (ponded or submerging the slope): Bishop's method here models only a
-    /// phreatic surface inside the soil.
+    /// Water that is neither one phreatic surface nor one level of still water over the
+    /// whole section.
     #[error(
-        "the case has free water (a water body that is not a phreatic surface): Bishop's method \
-         here models pore pressure below a phreatic surface only, not water ponded on or \
-         submerging the slope"
+        "the case's free water is not one phreatic surface nor one rectangle of still water \
+         spanning the soil: Bishop's method here takes the pore pressure and the pond from a \
+         single water level (or from a run's pressure field, --pore-pressure-from)"
     )]
     FreeWater,
     #[error("the SPH strength reduction does not run cases with water yet")]

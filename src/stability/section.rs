@@ -1,8 +1,10 @@
 //! The limit-equilibrium cross-section of a slope case: its soil bodies' upper outline as the
 //! ground surface, the lowest soil level as the firm base, its one Drucker–Prager material's
-//! c, φ and unit weight (saturated, (1 − n) ρs g + n ρw g, for a porous material), and its
-//! phreatic surface if it has one. A right end of the soil that no wall box confines is a free
-//! face dropping to the firm base (slope 1, the Bui collapse).
+//! c, φ and unit weights (for a porous material (1 − n) ρs g above the water, as the SPH soil
+//! weighs there, and (1 − n) ρs g + n ρw g below), and its water: a phreatic surface, or the
+//! level of a rectangle of still water spanning the soil (the slope under water: a pond over
+//! the ground). A right end of the soil that no wall box confines is a free face dropping to
+//! the firm base (slope 1, the Bui collapse).
 
 use super::bishop::SlopeSection;
 use super::StabilityError;
@@ -113,18 +115,23 @@ pub fn section_of(scene: &Scene) -> Result<SlopeSection, StabilityError> {
         });
     }
     let rho_w = case.water_material.density;
-    let unit_weight = match spec.pores() {
-        Some(p) => ((1.0 - p.porosity) * p.grain_density + p.porosity * rho_w) * g,
-        None => spec.density() * g,
+    let (dry, saturated) = match spec.pores() {
+        Some(p) => {
+            let solid = (1.0 - p.porosity) * p.grain_density;
+            (solid * g, (solid + p.porosity * rho_w) * g)
+        }
+        None => (spec.density() * g, spec.density() * g),
     };
-    let mut section =
-        SlopeSection::homogeneous(surface, base, *cohesion, *friction_angle, unit_weight);
-    for body in &case.water {
-        let WaterBodySpec::Phreatic { surface } = body else {
-            return Err(StabilityError::FreeWater);
-        };
-        section.phreatic_line = Some(surface.clone());
-        section.unit_weight_water = rho_w * g;
-    }
+    let mut section = SlopeSection::homogeneous(surface, base, *cohesion, *friction_angle, dry);
+    section.layers[0].saturated_unit_weight = Some(saturated);
+    section.unit_weight_water = rho_w * g;
+    section.phreatic_line = match case.water.as_slice() {
+        [] => None,
+        [WaterBodySpec::Phreatic { surface }] => Some(surface.clone()),
+        [WaterBodySpec::Rectangle { min, max }] if min[0] <= first && max[0] >= last => {
+            Some(vec![[min[0], max[1]], [max[0], max[1]]])
+        }
+        _ => return Err(StabilityError::FreeWater),
+    };
     Ok(section)
 }
