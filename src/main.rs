@@ -156,11 +156,12 @@ fn fos_bishop(scene: &Scene, pore_pressure_from: Option<&str>) -> Result<String,
 fn fos_srm(scene: &Scene) -> Result<String, StabilityError> {
     use geosph::stability::{section, srm};
     section::section_of(scene)?; // the same refusals as Bishop (no circular-slip meaning)
-    let r = srm::strength_reduction(scene, 0.02)?;
+    let r = srm::strength_reduction(scene, srm::BRACKET_WIDTH)?;
     Ok(serde_json::json!({
         "method": "srm",
         "fos": r.fos,
         "bracket": r.bracket,
+        "yield_match": r.yield_match,
         "entry_x": r.entry[0],
         "exit_x": r.exit[0],
         "entry": r.entry,

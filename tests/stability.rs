@@ -3,6 +3,7 @@
 
 mod common;
 
+use geosph::scene::YieldMatch;
 use geosph::stability::{bishop, section, srm};
 use geosph::validation::slope_stability::{FosReferences, FOS_REFERENCES};
 use std::process::Command;
@@ -67,7 +68,19 @@ fn thesis_45_degree_slopes_have_bishop_factors_below_one_and_the_2to1_above() {
 #[test]
 fn strength_reduction_on_griffiths_lane_at_coarse_spacing() {
     let scene = common::shipped("griffiths_lane_1999_ex1", &["numerics.spacing=0.5"]);
-    let r = srm::strength_reduction(&scene, 0.02).unwrap();
+    let r = srm::strength_reduction(&scene, srm::BRACKET_WIDTH).unwrap();
+    assert!(
+        r.bracket[1] - r.bracket[0] <= srm::BRACKET_WIDTH,
+        "{:?}",
+        r.bracket
+    );
+    assert_eq!(r.yield_match, Some(YieldMatch::PlaneStrainPsi0));
+    println!(
+        "SRM at 0.5 m: F = {} {:?}, {} trials",
+        r.fos,
+        r.bracket,
+        r.trials.len()
+    );
     assert!(
         (r.fos - 1.4).abs() <= 0.1 * 1.4,
         "F = {} ({:?})",
@@ -121,9 +134,12 @@ fn bishop_takes_the_cases_water_level_and_refuses_other_free_water() {
     let reservoir = common::shipped("submerged_slope", &["water.0.min=[20.0, 0.0]"]);
     let err = section::section_of(&reservoir).unwrap_err().to_string();
     assert!(err.contains("free water"), "{err}");
-    let err = srm::strength_reduction(&common::shipped("water_table_slope", &[]), 0.02)
-        .unwrap_err()
-        .to_string();
+    let err = srm::strength_reduction(
+        &common::shipped("water_table_slope", &[]),
+        srm::BRACKET_WIDTH,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("water"), "{err}");
 }
 

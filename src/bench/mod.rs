@@ -197,7 +197,7 @@ pub fn fos_bench(paths: &Paths) -> Result<String, BenchError> {
             .map_err(|e| BenchError::run(case, e))?;
         let particles = crate::particles::build_soil(&scene).0.len();
         let started = std::time::Instant::now();
-        let r = match srm::strength_reduction(&scene, 0.02) {
+        let r = match srm::strength_reduction(&scene, srm::BRACKET_WIDTH) {
             Ok(r) => r,
             Err(e) => {
                 md.push_str(&format!("| {dx:.3} | {particles} | {e} | | | | |\n"));

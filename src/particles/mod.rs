@@ -92,10 +92,6 @@ impl<const D: usize> FluidSet<D> {
 
     /// Keeps the particles whose entry of `keep` is true, in order.
     pub fn retain(&mut self, keep: &[bool]) {
-        fn retain<T>(v: &mut Vec<T>, keep: &[bool]) {
-            let mut k = keep.iter();
-            v.retain(|_| *k.next().unwrap());
-        }
         retain(&mut self.position, keep);
         retain(&mut self.velocity, keep);
         retain(&mut self.density, keep);
@@ -108,6 +104,12 @@ impl<const D: usize> FluidSet<D> {
         }
         retain(&mut self.id, keep);
     }
+}
+
+/// Keeps the entries of `v` whose flag in `keep` is set.
+fn retain<T>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut k = keep.iter();
+    v.retain(|_| *k.next().unwrap());
 }
 
 /// Fixed wall particles. Each knows its wall face: the unit normal into the domain and its own
@@ -151,21 +153,18 @@ impl<const D: usize> WallSet<D> {
         if !self.sieve.contains(&true) {
             return None;
         }
-        let keep: Vec<usize> = (0..self.len()).filter(|&b| !self.sieve[b]).collect();
-        fn kept<T: Copy>(v: &[T], keep: &[usize]) -> Vec<T> {
-            keep.iter().map(|&b| v[b]).collect()
-        }
-        Some(WallSet {
-            position: kept(&self.position, &keep),
-            normal: kept(&self.normal, &keep),
-            face_distance: kept(&self.face_distance, &keep),
-            slip: kept(&self.slip, &keep),
-            stress: kept(&self.stress, &keep),
-            velocity: kept(&self.velocity, &keep),
-            porosity: kept(&self.porosity, &keep),
-            sieve: vec![false; keep.len()],
-            id: kept(&self.id, &keep),
-        })
+        let keep: Vec<bool> = self.sieve.iter().map(|s| !s).collect();
+        let mut walls = self.clone();
+        retain(&mut walls.position, &keep);
+        retain(&mut walls.normal, &keep);
+        retain(&mut walls.face_distance, &keep);
+        retain(&mut walls.slip, &keep);
+        retain(&mut walls.stress, &keep);
+        retain(&mut walls.velocity, &keep);
+        retain(&mut walls.porosity, &keep);
+        retain(&mut walls.sieve, &keep);
+        retain(&mut walls.id, &keep);
+        Some(walls)
     }
 
     fn push(&mut self, x: SVector<f64, D>, n: SVector<f64, D>, d: f64, slip: Slip, sieve: bool) {

@@ -2,6 +2,13 @@
 //! slope to fail under gravity (Dawson, Roth & Drescher 1999; Griffiths & Lane 1999 for the
 //! finite-element version), tan φ_F = tan φ / F, c_F = c / F, found by bisection.
 //!
+//! The factor is held against limit equilibrium (Mohr–Coulomb), so for non-dilatant soil
+//! (ψ = 0) the trials use the exact plane-strain Drucker–Prager match, α = sin φ/3, k = c cos φ
+//! (Bui et al. 2008's match, the cases' default, is some 2% weaker at φ = 20°). The search
+//! starts from Bishop's factor of the same section where it has one (only as a first guess:
+//! the bracket widens in steps of 5%, 7.5%, … until it holds the change from standing to
+//! failing) and bisects until the bracket is narrower than [`BRACKET_WIDTH`].
+//!
 //! Each trial starts stress-free and brings the soil to rest with the `gravity_ramp` start
 //! (gravity ramped over 2 T1 with velocity damping ζ = 2π/T1, held for 4 T1; T1 = 4H/c_s the
 //! fundamental shear period). Failure criterion: the soil has not come to rest, i.e. its kinetic
@@ -12,13 +19,16 @@
 //! criterion: a few jittering surface particles of a slope at rest move as far.) F < 1
 //! strengthens the soil, so the bracket reaches below 1 for slopes that fail under gravity.
 
-use super::StabilityError;
+use super::{bishop, section, StabilityError};
 use crate::integrate::Simulation;
-use crate::scene::{InitialStress, MaterialSpec, Scene};
+use crate::scene::{InitialStress, MaterialSpec, Scene, YieldMatch};
 use serde::Serialize;
 
 /// Kinetic energy at the end of the hold, relative to its peak, above which a trial has failed.
 pub const AT_REST_KINETIC_ENERGY: f64 = 0.01;
+
+/// Width of the final bracket [standing, failing] on F.
+pub const BRACKET_WIDTH: f64 = 0.005;
 
 /// A soil particle's initial position and its plastic strain in a failing trial.
 pub type BandPoint = ([f64; 2], f64);
@@ -43,6 +53,8 @@ pub struct SrmResult {
     pub fos: f64,
     /// Bracket [stable, failing] at the end of the bisection.
     pub bracket: [f64; 2],
+    /// The Drucker–Prager match of the trials' soil (of the first Drucker–Prager material).
+    pub yield_match: Option<YieldMatch>,
     /// Where the slip band (plastic strain above a tenth of its maximum, in particles that moved
     /// more than a tenth of the largest displacement) meets the ground surface: crest side and
     /// toe side, in the initial configuration. Caveat: soil sheared along a no-slip wall also
@@ -55,8 +67,8 @@ pub struct SrmResult {
     pub band: Vec<BandPoint>,
 }
 
-/// A copy of `scene` with every Drucker–Prager strength divided by `factor` and the gravity
-/// ramp as its start (its own ramp keys kept if it had them).
+/// A copy of `scene` with every Drucker–Prager strength divided by `factor`, the plane-strain
+/// match for ψ = 0, and the gravity ramp as its start (its own ramp keys kept if it had them).
 pub fn reduced(scene: &Scene, factor: f64) -> Scene {
     let mut s = scene.clone();
     for m in &mut s.case.material {
@@ -64,6 +76,7 @@ pub fn reduced(scene: &Scene, factor: f64) -> Scene {
             cohesion,
             friction_angle,
             dilatancy_angle,
+            yield_match,
             ..
         } = m
         {
@@ -72,6 +85,9 @@ pub fn reduced(scene: &Scene, factor: f64) -> Scene {
                 .atan()
                 .to_degrees();
             *dilatancy_angle = dilatancy_angle.min(*friction_angle);
+            if *dilatancy_angle == 0.0 {
+                *yield_match = YieldMatch::PlaneStrainPsi0;
+            }
         }
     }
     if !matches!(s.case.initial_stress, InitialStress::GravityRamp { .. }) {
@@ -113,8 +129,14 @@ pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), Stabilit
     ))
 }
 
-/// Bisection on F until the bracket is narrower than `tolerance` (relative).
-pub fn strength_reduction(scene: &Scene, tolerance: f64) -> Result<SrmResult, StabilityError> {
+/// Bishop's factor of the scene's section, the search's first guess (`None` without one).
+fn first_guess(scene: &Scene) -> Option<f64> {
+    let sec = section::section_of(scene).ok()?;
+    bishop::critical_circle(&sec, &bishop::default_search(&sec)).map(|r| r.fos)
+}
+
+/// Bisection on F until the bracket [standing, failing] is narrower than `width`.
+pub fn strength_reduction(scene: &Scene, width: f64) -> Result<SrmResult, StabilityError> {
     if !scene.case.water.is_empty() {
         return Err(StabilityError::WaterInTrials);
     }
@@ -125,39 +147,39 @@ pub fn strength_reduction(scene: &Scene, tolerance: f64) -> Result<SrmResult, St
         trials.push(t);
         Ok((failed, sim))
     };
-    let (failed_at_one, sim_one) = run(1.0, &mut trials)?;
-    let (mut lo, mut hi, mut failing_sim) = if failed_at_one {
-        let mut hi = 1.0;
-        let mut lo = 0.7;
-        let mut sim_hi = sim_one;
+    let guess = first_guess(scene).unwrap_or(1.0);
+    let (failed_at_guess, sim_guess) = run(guess, &mut trials)?;
+    let mut step = 0.05;
+    let (mut lo, mut hi, mut failing_sim) = if failed_at_guess {
+        let (mut hi, mut sim_hi) = (guess, sim_guess);
         loop {
-            let (failed, sim) = run(lo, &mut trials)?;
-            if !failed {
-                break;
-            }
-            (hi, sim_hi) = (lo, sim);
-            lo *= 0.7;
+            let lo = hi * (1.0 - step);
             if lo < 0.05 {
                 return Err(StabilityError::FailsAtAnyStrength);
             }
+            let (failed, sim) = run(lo, &mut trials)?;
+            if !failed {
+                break (lo, hi, sim_hi);
+            }
+            (hi, sim_hi) = (lo, sim);
+            step = (1.5 * step).min(0.5);
         }
-        (lo, hi, sim_hi)
     } else {
-        let mut lo = 1.0;
-        let mut hi = 1.5;
+        let mut lo = guess;
         loop {
+            let hi = lo * (1.0 + step);
+            if hi > 20.0 {
+                return Err(StabilityError::StandsAtAnyStrength);
+            }
             let (failed, sim) = run(hi, &mut trials)?;
             if failed {
                 break (lo, hi, sim);
             }
             lo = hi;
-            hi *= 1.5;
-            if hi > 20.0 {
-                return Err(StabilityError::StandsAtAnyStrength);
-            }
+            step *= 1.5;
         }
     };
-    while (hi - lo) > tolerance * lo {
+    while hi - lo > width {
         let mid = 0.5 * (lo + hi);
         let (failed, sim) = run(mid, &mut trials)?;
         if failed {
@@ -167,10 +189,19 @@ pub fn strength_reduction(scene: &Scene, tolerance: f64) -> Result<SrmResult, St
             lo = mid;
         }
     }
+    let yield_match = reduced(scene, 1.0)
+        .case
+        .material
+        .iter()
+        .find_map(|m| match m {
+            MaterialSpec::DruckerPrager { yield_match, .. } => Some(*yield_match),
+            MaterialSpec::LinearElastic { .. } => None,
+        });
     let (entry, exit, band) = slip_band(&failing_sim);
     Ok(SrmResult {
         fos: 0.5 * (lo + hi),
         bracket: [lo, hi],
+        yield_match,
         entry,
         exit,
         trials,
@@ -224,4 +255,43 @@ fn slip_band(sim: &Simulation) -> ([f64; 2], [f64; 2], Vec<BandPoint>) {
         .max_by(|a, b| a[0].total_cmp(&b[0]))
         .unwrap_or([f64::NAN; 2]);
     (entry, exit, band)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn yield_match_of(scene: &Scene) -> YieldMatch {
+        match &scene.case.material[0] {
+            MaterialSpec::DruckerPrager { yield_match, .. } => *yield_match,
+            MaterialSpec::LinearElastic { .. } => panic!("a Drucker–Prager case"),
+        }
+    }
+
+    /// Trials of non-dilatant soil take the plane-strain match and the reduced strength; a
+    /// dilatant soil keeps its own match.
+    #[test]
+    fn trials_of_non_dilatant_soil_take_the_plane_strain_match() {
+        let path = "cases/griffiths_lane_1999_ex1.toml";
+        let scene = Scene::load(path.as_ref(), &[]).unwrap();
+        assert_eq!(yield_match_of(&scene), YieldMatch::Bui2008);
+        let trial = reduced(&scene, 2.0);
+        assert_eq!(yield_match_of(&trial), YieldMatch::PlaneStrainPsi0);
+        let MaterialSpec::DruckerPrager {
+            cohesion,
+            friction_angle,
+            ..
+        } = &trial.case.material[0]
+        else {
+            unreachable!()
+        };
+        assert!((cohesion - 5e3).abs() < 1e-9);
+        assert!((friction_angle.to_radians().tan() - 20f64.to_radians().tan() / 2.0).abs() < 1e-12);
+        let dilatant =
+            Scene::load(path.as_ref(), &["material.0.dilatancy_angle=5".into()]).unwrap();
+        assert_eq!(
+            yield_match_of(&reduced(&dilatant, 1.2)),
+            YieldMatch::Bui2008
+        );
+    }
 }

@@ -119,7 +119,9 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
         "Bishop: simplified method, circular slips, grid-and-refinement search of the centre \
          (`src/stability/bishop.rs`). SRM: tan φ and c divided by F, each trial brought to rest by \
          the gravity ramp; failed when its kinetic energy at the end of the hold is still above 1% of \
-         its peak during the ramp; bisection to 2% (`src/stability/srm.rs`). \
+         its peak during the ramp; the soil's Drucker–Prager surface the exact plane-strain \
+         Mohr–Coulomb match (α = sin φ/3, k = c cos φ, ψ = 0); bisection from Bishop's factor to \
+         a bracket narrower than 0.005 (`src/stability/srm.rs`). \
          Slip band: particles whose plastic strain exceeds a tenth of its maximum in the failing \
          trial nearest to F, drawn in the initial configuration."
             .into(),
@@ -140,7 +142,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
         let section = section::section_of(&scene).map_err(|e| run_error(&e))?;
         let b = bishop::critical_circle(&section, &bishop::default_search(&section))
             .ok_or_else(|| run_error(&"no Bishop circle"))?;
-        let s = srm::strength_reduction(&scene, 0.02).map_err(|e| run_error(&e))?;
+        let s = srm::strength_reduction(&scene, srm::BRACKET_WIDTH).map_err(|e| run_error(&e))?;
         let entry_distance = (s.entry[0] - b.entry[0]).hypot(s.entry[1] - b.entry[1]);
         let exit_distance = (s.exit[0] - b.exit[0]).hypot(s.exit[1] - b.exit[1]);
         rows.push(format!(
