@@ -1,6 +1,7 @@
 //! Bui et al. (2008) aluminium-bar collapse at a coarse spacing (5 mm): the runout of the
 //! deposit lies within 15% of the experiment's (the furthest point of the digitised final
-//! surface, `validation/data/bui2008_collapse_final_surface.csv`).
+//! surface, `validation/data/bui2008_collapse_final_surface.csv`), and the deposit at rest is
+//! judged failed by the failure criterion.
 
 mod common;
 
@@ -46,5 +47,12 @@ fn coarse_collapse_runs_out_near_the_experiment() {
         .map(|v| v.norm())
         .fold(0.0, f64::max);
     assert!(vmax < 0.05, "still moving at {vmax} m/s");
+    // a slope that failed and came to rest has failed, by the criterion of the slope verdicts
+    let height = geosph::stability::srm::face_height(&sim.scene);
+    let verdict = geosph::stability::failure::judge(&sim.soil, height, 0.005);
+    assert!(
+        verdict.failed && verdict.above_band_share > 0.1,
+        "{verdict:?}"
+    );
     assert!(dir.join("summary.json").exists());
 }

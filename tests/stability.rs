@@ -81,6 +81,15 @@ fn strength_reduction_on_griffiths_lane_at_coarse_spacing() {
         r.bracket,
         r.trials.len()
     );
+    // a trial that came to rest stands by the failure criterion too (a real standing slope);
+    // the failing trials' slide is too short for it (cm against 5% of H = 0.5 m)
+    for t in &r.trials {
+        println!(
+            "  F = {:.4}: kinetic energy {}, criterion {:?}",
+            t.factor, t.failed, t.criterion
+        );
+        assert!(t.failed || !t.criterion.failed, "{t:?}");
+    }
     assert!(
         (r.fos - 1.4).abs() <= 0.1 * 1.4,
         "F = {} ({:?})",

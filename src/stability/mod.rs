@@ -2,6 +2,7 @@
 //! it can check it) and SPH shear-strength reduction.
 
 pub mod bishop;
+pub mod failure;
 pub mod pore_field;
 pub mod section;
 pub mod srm;

@@ -19,7 +19,7 @@
 //! criterion: a few jittering surface particles of a slope at rest move as far.) F < 1
 //! strengthens the soil, so the bracket reaches below 1 for slopes that fail under gravity.
 
-use super::{bishop, section, StabilityError};
+use super::{bishop, failure, section, StabilityError};
 use crate::integrate::Simulation;
 use crate::scene::{InitialStress, MaterialSpec, Scene, YieldMatch};
 use serde::Serialize;
@@ -45,6 +45,9 @@ pub struct Trial {
     pub kinetic_energy_ratio: f64,
     /// Mean particle displacement over the last quarter of the hold.
     pub last_quarter_mean_displacement_m: f64,
+    /// The failure criterion's verdict on the trial's end state (`failure::judge`), beside the
+    /// kinetic-energy test that drives the bisection.
+    pub criterion: failure::Verdict,
 }
 
 /// The strength-reduction factor of safety and the slip band of the first failing trial.
@@ -100,6 +103,17 @@ pub fn reduced(scene: &Scene, factor: f64) -> Scene {
     s
 }
 
+/// The height of the slope's face: the rise of its section's ground surface, or without a
+/// section that of the soil.
+pub fn face_height(scene: &Scene) -> f64 {
+    let points: Vec<[f64; 2]> = match section::section_of(scene) {
+        Ok(sec) => sec.surface,
+        Err(_) => scene.case.soil.iter().flat_map(|b| b.outline()).collect(),
+    };
+    let y = points.iter().map(|p| p[1]);
+    y.clone().fold(f64::NEG_INFINITY, f64::max) - y.fold(f64::INFINITY, f64::min)
+}
+
 /// Runs one trial at `factor`.
 pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), StabilityError> {
     let mut sim = Simulation::new(reduced(scene, factor))?;
@@ -115,6 +129,7 @@ pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), Stabilit
     let broke = sim.ramp_gravity(|_, _| {}).err();
     let r = sim.ramp.ok_or(StabilityError::NotSettled)?;
     let failed = broke.is_some() || r.kinetic_energy_ratio > AT_REST_KINETIC_ENERGY;
+    let criterion = failure::judge(&sim.soil, face_height(scene), sim.spacing());
     Ok((
         Trial {
             factor,
@@ -124,6 +139,7 @@ pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), Stabilit
             last_quarter_displacement_m: r.last_quarter_displacement_m,
             kinetic_energy_ratio: r.kinetic_energy_ratio,
             last_quarter_mean_displacement_m: r.last_quarter_mean_displacement_m,
+            criterion,
         },
         sim,
     ))

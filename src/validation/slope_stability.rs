@@ -122,13 +122,16 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
          its peak during the ramp; the soil's Drucker–Prager surface the exact plane-strain \
          Mohr–Coulomb match (α = sin φ/3, k = c cos φ, ψ = 0); bisection from Bishop's factor to \
          a bracket narrower than 0.005 (`src/stability/srm.rs`). \
+         The failure criterion (`src/stability/failure.rs`, the thesis slopes' verdict) judges \
+         each trial's end state beside the kinetic-energy test; the table counts the trials on \
+         which the two agree. \
          Slip band: particles whose plastic strain exceeds a tenth of its maximum in the failing \
          trial nearest to F, drawn in the initial configuration."
             .into(),
     );
     let mut rows = vec![
-        "| case | Bishop F | SRM F | SRM spacing (m) | SRM trials | entry distance (m) | exit distance (m) |".to_string(),
-        "|---|---|---|---|---|---|---|".to_string(),
+        "| case | Bishop F | SRM F | SRM / Bishop | SRM bracket | SRM spacing (m) | SRM trials | trials the failure criterion judges alike | entry distance (m) | exit distance (m) |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|---|".to_string(),
     ];
     for case in &CASES {
         let dx = if quick {
@@ -145,11 +148,18 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
         let s = srm::strength_reduction(&scene, srm::BRACKET_WIDTH).map_err(|e| run_error(&e))?;
         let entry_distance = (s.entry[0] - b.entry[0]).hypot(s.entry[1] - b.entry[1]);
         let exit_distance = (s.exit[0] - b.exit[0]).hypot(s.exit[1] - b.exit[1]);
+        let alike = (s.trials.iter())
+            .filter(|t| t.failed == t.criterion.failed)
+            .count();
         rows.push(format!(
-            "| {} | {:.3} | {:.3} | {dx} | {} | {entry_distance:.2} | {exit_distance:.2} |",
+            "| {} | {:.3} | {:.3} | {:.3} | [{:.4}, {:.4}] | {dx} | {} | {alike} of {} | {entry_distance:.2} | {exit_distance:.2} |",
             case.name,
             b.fos,
             s.fos,
+            s.fos / b.fos,
+            s.bracket[0],
+            s.bracket[1],
+            s.trials.len(),
             s.trials.len()
         ));
         if let Some(r) = FosReferences::read(&references, case.name)? {

@@ -6,11 +6,12 @@ use super::figures::{self, Snapshot};
 use super::{Check, Paths, Section, ValidationError};
 use crate::run::{run_with, RunOptions};
 use crate::scene::Scene;
+use crate::stability::failure;
 
 struct Slope {
     case: &'static str,
     title: &'static str,
-    /// Height of the face (m): a slope "fails" when some particle moves more than a tenth of it.
+    /// Height of the face (m), the failure criterion's scale of displacement.
     face_height: f64,
     /// What THESIS.md expects.
     expected_to_fail: bool,
@@ -72,8 +73,9 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
          damping, held for two more, then released at rest) and from a geostatic start \
          (σ_yy = −Σρg dz over each lattice column, σ_xx = σ_zz = K0 σ_yy with Jaky's \
          K0 = 1 − sin φ: a level-ground state, not in equilibrium near the face). A slope counts \
-         as failed when some particle has moved more than a tenth of the face height by the end \
-         time. `--quick` runs slope 1 to 1 s, slope 2 to 3 s, and slope 3 and its 2:1 variant to \
+         as failed by the failure criterion of `src/stability/failure.rs`: the particles \
+         displaced more than 5% of the face height that lie in or above one connected band of \
+         plastic strain (above 1%) carry more than 1% of its mass, at the end time. `--quick` runs slope 1 to 1 s, slope 2 to 3 s, and slope 3 and its 2:1 variant to \
          6 s at 0.5 m spacing; the full run takes the stress-free start (the thesis's own) to \
          the thesis's end times and spacings and keeps the other two starts at the quick \
          settings (the three at full length would take about three times as long)."
@@ -81,8 +83,8 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
     );
     let dir = paths.figures();
     let mut rows = vec![
-        "| slope | start | spacing (m) | end time (s) | max displacement (m) | verdict | thesis expects | max plastic strain | steps | wall time (s) |".to_string(),
-        "|---|---|---|---|---|---|---|---|---|---|".to_string(),
+        "| slope | start | spacing (m) | end time (s) | max displacement (m) | displaced mass | above one band | verdict | thesis expects | max plastic strain | steps | wall time (s) |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
     ];
     for slope in &SLOPES {
         for start in ["stress_free", "gravity_ramp", "geostatic"] {
@@ -121,7 +123,8 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
             .map_err(|e| run_error(e.to_string()))?;
             let sim = &outcome.simulation;
             let s = &outcome.summary;
-            let failed = s.max_displacement_m > 0.1 * slope.face_height;
+            let criterion = failure::judge(&sim.soil, slope.face_height, spacing);
+            let failed = criterion.failed;
             let verdict = |f: bool| if f { "fails" } else { "stands" };
             let stopped = outcome
                 .breakdown
@@ -129,10 +132,12 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
                 .map(|b| format!(" (stopped: {b})"))
                 .unwrap_or_default();
             rows.push(format!(
-                "| {} | {start} | {spacing} | {:.2} | {:.3} | {}{stopped} | {} | {:.3} | {} | {:.0} |",
+                "| {} | {start} | {spacing} | {:.2} | {:.3} | {:.1}% | {:.1}% | {}{stopped} | {} | {:.3} | {} | {:.0} |",
                 slope.title,
                 s.sim_time_s,
                 s.max_displacement_m,
+                100.0 * criterion.displaced_share,
+                100.0 * criterion.above_band_share,
                 verdict(failed),
                 verdict(slope.expected_to_fail),
                 s.max_plastic_strain,
@@ -142,13 +147,9 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
             section.checks.push(Check {
                 name: format!("{} ({start})", slope.case),
                 reference: format!("THESIS.md: {}", verdict(slope.expected_to_fail)),
-                metric: "max displacement / face height".into(),
-                value: format!(
-                    "{:.3} → {}",
-                    s.max_displacement_m / slope.face_height,
-                    verdict(failed)
-                ),
-                tolerance: "fails if > 0.1".into(),
+                metric: "displaced mass in or above one plastic band / slope mass".into(),
+                value: format!("{:.3} → {}", criterion.above_band_share, verdict(failed)),
+                tolerance: format!("fails if > {}", failure::FAILED_MASS_SHARE),
                 pass: Some(failed == slope.expected_to_fail && outcome.breakdown.is_none()),
             });
             let stem = format!("{}_{start}", slope.case);
