@@ -129,7 +129,8 @@ enum FosError {
 
 fn fos_bishop(scene: &Scene, pore_pressure_from: Option<&str>) -> Result<String, FosError> {
     use geosph::output::read_back;
-    use geosph::stability::{bishop, pore_field::PoreField, section};
+    use geosph::stability::pore_field::{self, PoreField};
+    use geosph::stability::{bishop, section};
     let mut sec = section::section_of(scene).map_err(FosError::Case)?;
     let mut source = serde_json::Value::Null;
     if let Some(arg) = pore_pressure_from {
@@ -137,7 +138,17 @@ fn fos_bishop(scene: &Scene, pore_pressure_from: Option<&str>) -> Result<String,
         let frame =
             read_back::frame_near(&dir, "water", "pressure", time).map_err(FosError::Run)?;
         let samples: Vec<([f64; 2], f64)> = frame.position.into_iter().zip(frame.values).collect();
-        sec.pore_field = Some(PoreField::from_samples(&samples, scene.spacing()));
+        let spacing = pore_field::typical_spacing(&samples).unwrap_or(scene.spacing());
+        sec.pore_field = PoreField::from_samples(&samples, spacing);
+        if sec.pore_field.is_none() {
+            return Err(FosError::Run(read_back::ReadError {
+                dir,
+                reason: format!(
+                    "its water spans more than {} nodes of spacing {spacing} m",
+                    pore_field::MAX_NODES
+                ),
+            }));
+        }
         source = serde_json::json!({ "run": dir, "time": frame.time, "particles": samples.len() });
     }
     let r = bishop::critical_circle(&sec, &bishop::default_search(&sec))
@@ -243,7 +254,9 @@ fn main() -> ExitCode {
             let answer = match (method, &pore_pressure_from) {
                 (FosMethod::Bishop, from) => fos_bishop(&scene, from.as_deref()),
                 (FosMethod::Srm, None) => fos_srm(&scene).map_err(FosError::Case),
-                (FosMethod::Srm, Some(_)) => Err(FosError::Case(StabilityError::WaterInTrials)),
+                (FosMethod::Srm, Some(_)) => {
+                    Err(FosError::Case(StabilityError::FieldWithoutBishop))
+                }
             };
             match answer {
                 Ok(json) => {

@@ -49,7 +49,7 @@ fn coarse_collapse_runs_out_near_the_experiment() {
     assert!(vmax < 0.05, "still moving at {vmax} m/s");
     // a slope that failed and came to rest has failed, by the criterion of the slope verdicts
     let height = geosph::stability::srm::face_height(&sim.scene);
-    let verdict = geosph::stability::failure::judge(&sim.soil, height, 0.005);
+    let verdict = geosph::stability::failure::judge(&sim.soil, height, sim.spacing());
     assert!(
         verdict.failed && verdict.above_band_share > 0.1,
         "{verdict:?}"

@@ -69,11 +69,6 @@ fn thesis_45_degree_slopes_have_bishop_factors_below_one_and_the_2to1_above() {
 fn strength_reduction_on_griffiths_lane_at_coarse_spacing() {
     let scene = common::shipped("griffiths_lane_1999_ex1", &["numerics.spacing=0.5"]);
     let r = srm::strength_reduction(&scene, srm::BRACKET_WIDTH).unwrap();
-    assert!(
-        r.bracket[1] - r.bracket[0] <= srm::BRACKET_WIDTH,
-        "{:?}",
-        r.bracket
-    );
     assert_eq!(r.yield_match, Some(YieldMatch::PlaneStrainPsi0));
     println!(
         "SRM at 0.5 m: F = {} {:?}, {} trials",

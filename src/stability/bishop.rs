@@ -442,7 +442,7 @@ pub struct Slice {
 /// What one slice base contributes to the Bishop sums.
 #[derive(Clone, Copy)]
 struct BaseSlice {
-    /// c b + max(W - u b, 0) tan phi.
+    /// c b + max(W - U, 0) tan phi.
     numerator: f64,
     sin_a: f64,
     cos_a: f64,
@@ -673,10 +673,11 @@ impl<'a> Model<'a> {
         }
     }
 
-    /// Slice edges: `slices` spread over the stretches of base between layer crossings.
+    /// Slice edges: `slices` spread over the stretches of base between its crossings with the
+    /// layer boundaries and the phreatic line.
     fn slice_edges(&self, c: &Circle, entry: f64, exit: f64, slices: usize) -> Vec<f64> {
         let mut stops = vec![entry, exit];
-        for bottom in &self.bottoms {
+        for bottom in self.bottoms.iter().chain(self.phreatic.map(<[_]>::to_vec).as_ref()) {
             arc_crossings(bottom, c, &mut stops);
         }
         stops.retain(|x| (entry..=exit).contains(x));
@@ -1257,6 +1258,52 @@ mod tests {
         assert!(pond < -0.05 * weight, "pond {pond} vs weight {weight}");
     }
 
+    /// Water standing at y = 3 m inside and in front of the slope (the toe ponded): total
+    /// stress with the pond is the effective-stress answer of a dry section weighing γ above
+    /// y = 3 and γ' = γsat − γw below it (Archimedes on the part below the water; the pressure
+    /// is zero on its top). A sign error at the toe, or the pond's push left out, breaks it.
+    #[test]
+    fn a_ponded_toe_is_the_dry_answer_with_the_submerged_unit_weight_below_the_water() {
+        let (gamma, gamma_sat, gamma_w) = (17.0 * KN, 20.0 * KN, UNIT_WEIGHT_WATER);
+        let mut wet = griffiths_lane();
+        wet.layers[0].unit_weight = gamma;
+        wet.layers[0].saturated_unit_weight = Some(gamma_sat);
+        wet.phreatic_line = Some(vec![[0.0, 3.0], [44.0, 3.0]]);
+        let mut layered = griffiths_lane();
+        layered.layers = vec![
+            SoilLayer {
+                name: "above the water".into(),
+                bottom: vec![[0.0, 3.0], [44.0, 3.0]],
+                unit_weight: gamma,
+                ..wet.layers[0].clone()
+            },
+            SoilLayer {
+                name: "below the water".into(),
+                bottom: Vec::new(),
+                unit_weight: gamma_sat - gamma_w,
+                saturated_unit_weight: None,
+                ..wet.layers[0].clone()
+            },
+        ];
+        let c = hand_circle();
+        let mut deep = (wet.clone(), layered.clone());
+        deep.0.firm_base_y = -10.0;
+        deep.1.firm_base_y = -10.0;
+        let same = factor_of_safety(&deep.0, &c, 50).expect("ponded");
+        let reference = factor_of_safety(&deep.1, &c, 50).expect("layered");
+        println!("ponded toe on the hand circle: F = {same:.6}, layered γ/γ' {reference:.6}");
+        assert!((same / reference - 1.0).abs() < 1e-9, "{same} vs {reference}");
+        let pond: f64 = (slices(&deep.0, &c, 50).expect("slices").iter())
+            .map(|s| s.loads.pond_moment)
+            .sum();
+        assert!(pond < 0.0, "{pond}");
+        let (a, b) = (
+            critical_circle(&wet, &default_search(&wet)).expect("ponded"),
+            critical_circle(&layered, &default_search(&layered)).expect("layered"),
+        );
+        assert!((a.fos / b.fos - 1.0).abs() < 1e-4, "{} vs {}", a.fos, b.fos);
+    }
+
     /// A water table below the slip mass, given or not, changes nothing.
     #[test]
     fn a_water_table_below_the_toe_is_the_dry_answer() {
@@ -1301,7 +1348,7 @@ mod tests {
                 samples.push((x, gw * (3.0 - x[1]) + 500.0 * (x[0] - 20.0)));
             }
         }
-        s.pore_field = Some(PoreField::from_samples(&samples, 0.25));
+        s.pore_field = PoreField::from_samples(&samples, 0.25);
         let c = hand_circle();
         let got = slices(&s, &c, 50).expect("slices");
         let mut bases = Vec::new();

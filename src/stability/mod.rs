@@ -22,12 +22,13 @@ pub enum StabilityError {
     /// whole section.
     #[error(
         "the case's free water is not one phreatic surface nor one rectangle of still water \
-         spanning the soil: Bishop's method here takes the pore pressure and the pond from a \
-         single water level (or from a run's pressure field, --pore-pressure-from)"
+         spanning the soil from its base: Bishop's method here needs a single water level"
     )]
     FreeWater,
     #[error("the SPH strength reduction does not run cases with water yet")]
     WaterInTrials,
+    #[error("--pore-pressure-from is for Bishop's method (--method bishop) only")]
+    FieldWithoutBishop,
     /// A c = 0 face steeper than φ: the critical circle degenerates to a point on the face.
     #[error(
         "cohesionless soil (c = 0) with a face steeper than its friction angle \

@@ -52,23 +52,46 @@ fn fit_at(node: [f64; 2], near: &[Sample], spacing: f64) -> Option<f64> {
         .map(|c| c[0])
 }
 
+/// The most grid nodes a field may have.
+pub const MAX_NODES: usize = 10_000_000;
+
+/// The median distance from every 50th sample to its nearest neighbour: the run's particle
+/// spacing (`None` for fewer than two samples).
+pub fn typical_spacing(samples: &[Sample]) -> Option<f64> {
+    let mut nearest: Vec<f64> = (samples.iter().step_by(50))
+        .map(|a| {
+            (samples.iter())
+                .map(|b| (a.0[0] - b.0[0]).hypot(a.0[1] - b.0[1]))
+                .filter(|&d| d > 0.0)
+                .fold(f64::INFINITY, f64::min)
+        })
+        .filter(|d| d.is_finite())
+        .collect();
+    nearest.sort_by(f64::total_cmp);
+    nearest.get(nearest.len() / 2).copied()
+}
+
 impl PoreField {
     /// The field of `samples` (position, pressure) on a grid of `spacing` covering them and
-    /// one spacing beyond.
-    pub fn from_samples(samples: &[Sample], spacing: f64) -> Self {
+    /// one spacing beyond (`None` if that grid would have more than [`MAX_NODES`] nodes).
+    pub fn from_samples(samples: &[Sample], spacing: f64) -> Option<Self> {
         let lo = |k: usize| samples.iter().map(|s| s.0[k]).fold(f64::INFINITY, f64::min);
         let hi = |k: usize| (samples.iter().map(|s| s.0[k])).fold(f64::NEG_INFINITY, f64::max);
         if samples.is_empty() {
-            return PoreField {
+            return Some(PoreField {
                 origin: [0.0, 0.0],
                 spacing,
                 nodes: [0, 0],
                 values: Vec::new(),
-            };
+            });
         }
         let origin = [lo(0) - spacing, lo(1) - spacing];
-        let count = |k: usize| ((hi(k) - origin[k]) / spacing).ceil() as usize + 2;
-        let nodes = [count(0), count(1)];
+        let count = |k: usize| ((hi(k) - origin[k]) / spacing).ceil() + 2.0;
+        let small = count(0) * count(1) <= MAX_NODES as f64;
+        if spacing <= 0.0 || spacing.is_nan() || !small {
+            return None;
+        }
+        let nodes = [count(0) as usize, count(1) as usize];
         let bucket = |x: [f64; 2]| {
             let cell = |k: usize| ((x[k] - origin[k]) / spacing).floor() as i64;
             (cell(0), cell(1))
@@ -94,16 +117,17 @@ impl PoreField {
                 values.push(fit_at(node, &near, spacing));
             }
         }
-        PoreField {
+        Some(PoreField {
             origin,
             spacing,
             nodes,
             values,
-        }
+        })
     }
 
-    /// The bilinear interpolant at `(x, y)` over the cell's nodes that have a value; 0 outside
-    /// the grid or where none of them has one.
+    /// The bilinear interpolant at `(x, y)` over the cell's nodes that have a value (exact for a
+    /// linear field where all four have one; nearer a constant where some lack one, at the
+    /// water's edge); 0 outside the grid or where none of them has one.
     pub fn at(&self, x: f64, y: f64) -> f64 {
         let s = [
             (x - self.origin[0]) / self.spacing,
@@ -153,7 +177,8 @@ mod tests {
                 samples.push((x, u(x[0], x[1])));
             }
         }
-        let field = PoreField::from_samples(&samples, 0.1);
+        let field = PoreField::from_samples(&samples, 0.1).unwrap();
+        assert!((typical_spacing(&samples).unwrap() / 0.1 - 1.0).abs() < 0.4);
         for &(x, y) in &[
             (0.55, 0.73),
             (1.234, 1.5),

@@ -128,7 +128,9 @@ pub fn section_of(scene: &Scene) -> Result<SlopeSection, StabilityError> {
     section.phreatic_line = match case.water.as_slice() {
         [] => None,
         [WaterBodySpec::Phreatic { surface }] => Some(surface.clone()),
-        [WaterBodySpec::Rectangle { min, max }] if min[0] <= first && max[0] >= last => {
+        [WaterBodySpec::Rectangle { min, max }]
+            if min[0] <= first && max[0] >= last && min[1] <= base + eps =>
+        {
             Some(vec![[min[0], max[1]], [max[0], max[1]]])
         }
         _ => return Err(StabilityError::FreeWater),

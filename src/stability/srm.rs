@@ -71,7 +71,7 @@ pub struct SrmResult {
 }
 
 /// A copy of `scene` with every Drucker–Prager strength divided by `factor`, the plane-strain
-/// match for ψ = 0, and the gravity ramp as its start (its own ramp keys kept if it had them).
+/// match for ψ = 0 (in place of the case's own match, whichever it names), and the gravity ramp as its start (its own ramp keys kept if it had them).
 pub fn reduced(scene: &Scene, factor: f64) -> Scene {
     let mut s = scene.clone();
     for m in &mut s.case.material {
@@ -110,8 +110,18 @@ pub fn face_height(scene: &Scene) -> f64 {
         Ok(sec) => sec.surface,
         Err(_) => scene.case.soil.iter().flat_map(|b| b.outline()).collect(),
     };
-    let y = points.iter().map(|p| p[1]);
-    y.clone().fold(f64::NEG_INFINITY, f64::max) - y.fold(f64::INFINITY, f64::min)
+    let rise = |points: &[[f64; 2]]| {
+        let y = points.iter().map(|p| p[1]);
+        y.clone().fold(f64::NEG_INFINITY, f64::max) - y.fold(f64::INFINITY, f64::min)
+    };
+    match rise(&points) {
+        h if h > 0.0 => h,
+        _ => rise(
+            &(scene.case.soil.iter())
+                .flat_map(|b| b.outline())
+                .collect::<Vec<_>>(),
+        ),
+    }
 }
 
 /// Runs one trial at `factor`.
@@ -145,10 +155,12 @@ pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), Stabilit
     ))
 }
 
-/// Bishop's factor of the scene's section, the search's first guess (`None` without one).
+/// Bishop's factor of the scene's section, the search's first guess (`None` without one, or
+/// where it is below the search's floor of 0.05).
 fn first_guess(scene: &Scene) -> Option<f64> {
     let sec = section::section_of(scene).ok()?;
-    bishop::critical_circle(&sec, &bishop::default_search(&sec)).map(|r| r.fos)
+    let f = bishop::critical_circle(&sec, &bishop::default_search(&sec))?.fos;
+    (f.is_finite() && f >= 0.05).then_some(f)
 }
 
 /// Bisection on F until the bracket [standing, failing] is narrower than `width`.
@@ -195,7 +207,7 @@ pub fn strength_reduction(scene: &Scene, width: f64) -> Result<SrmResult, Stabil
             step *= 1.5;
         }
     };
-    while hi - lo > width {
+    while hi - lo > width.max(1e-9) {
         let mid = 0.5 * (lo + hi);
         let (failed, sim) = run(mid, &mut trials)?;
         if failed {

@@ -3,7 +3,7 @@
 //! fail or stand?
 
 use super::figures::{self, Snapshot};
-use super::{Check, Paths, Section, ValidationError};
+use super::{slope_stability, Check, Paths, Section, ValidationError};
 use crate::run::{run_with, RunOptions};
 use crate::scene::Scene;
 use crate::stability::failure;
@@ -20,6 +20,9 @@ struct Slope {
     quick_end: f64,
     /// Spacing of the `--quick` run (the case's own when `None`).
     quick_spacing: Option<f64>,
+    /// Spacing of the strength reduction (full, quick); `None` where a circular-slip factor
+    /// means nothing (slope 1: c = 0 with a face steeper than φ).
+    srm_spacing: Option<(f64, f64)>,
 }
 
 const SLOPES: [Slope; 4] = [
@@ -31,6 +34,7 @@ const SLOPES: [Slope; 4] = [
         figure_times: &[0.5, 1.0, 2.0],
         quick_end: 1.0,
         quick_spacing: None,
+        srm_spacing: None,
     },
     Slope {
         case: "thesis_slope2_cohesive",
@@ -40,6 +44,7 @@ const SLOPES: [Slope; 4] = [
         figure_times: &[1.0, 2.0, 4.0, 8.0],
         quick_end: 3.0,
         quick_spacing: None,
+        srm_spacing: Some((0.2, 0.4)),
     },
     Slope {
         case: "thesis_slope3_foundation",
@@ -49,6 +54,7 @@ const SLOPES: [Slope; 4] = [
         figure_times: &[2.0, 4.0, 6.0, 10.0, 20.0, 60.0],
         quick_end: 6.0,
         quick_spacing: Some(0.5),
+        srm_spacing: Some((0.25, 0.5)),
     },
     Slope {
         case: "thesis_slope3_foundation_2to1",
@@ -58,6 +64,7 @@ const SLOPES: [Slope; 4] = [
         figure_times: &[6.0, 60.0],
         quick_end: 6.0,
         quick_spacing: Some(0.5),
+        srm_spacing: Some((0.25, 0.5)),
     },
 ];
 
@@ -83,10 +90,21 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
     );
     let dir = paths.figures();
     let mut rows = vec![
-        "| slope | start | spacing (m) | end time (s) | max displacement (m) | displaced mass | above one band | verdict | thesis expects | max plastic strain | steps | wall time (s) |".to_string(),
-        "|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
+        "| slope | start | spacing (m) | end time (s) | max displacement (m) | displaced mass | above one band | verdict | thesis expects | Bishop F | SRM F | max plastic strain | steps | wall time (s) |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".to_string(),
     ];
+    let mut factors = vec![slope_stability::TABLE_HEADER.to_string()];
     for slope in &SLOPES {
+        let comparison = match slope.srm_spacing {
+            Some((full, coarse)) => {
+                let dx = if quick { coarse } else { full };
+                Some(slope_stability::compare(slope.case, dx, paths)?)
+            }
+            None => None,
+        };
+        let (bishop_f, srm_f) = comparison.as_ref().map_or(("—".into(), "—".into()), |c| {
+            (format!("{:.3}", c.bishop.fos), format!("{:.3}", c.srm.fos))
+        });
         for start in ["stress_free", "gravity_ramp", "geostatic"] {
             let mut overrides = vec![format!("initial_stress.kind=\"{start}\"")];
             // the full run takes the thesis's own (stress-free) start to the thesis's end time
@@ -132,7 +150,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
                 .map(|b| format!(" (stopped: {b})"))
                 .unwrap_or_default();
             rows.push(format!(
-                "| {} | {start} | {spacing} | {:.2} | {:.3} | {:.1}% | {:.1}% | {}{stopped} | {} | {:.3} | {} | {:.0} |",
+                "| {} | {start} | {spacing} | {:.2} | {:.3} | {:.1}% | {:.1}% | {}{stopped} | {} | {bishop_f} | {srm_f} | {:.3} | {} | {:.0} |",
                 slope.title,
                 s.sim_time_s,
                 s.max_displacement_m,
@@ -174,7 +192,17 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
                 &[],
             )?);
         }
+        if let Some(c) = comparison {
+            factors.push(c.row);
+            section.figures.extend(c.figures);
+        }
     }
     section.text.push(rows.join("\n"));
+    section.text.push(format!(
+        "Bishop's and the SPH strength reduction's factors (slope 1 has none: c = 0 with a face \
+         steeper than φ, where the critical circle shrinks to a point on the face). {}",
+        slope_stability::METHODS
+    ));
+    section.text.push(factors.join("\n"));
     Ok(section)
 }
