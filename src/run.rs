@@ -100,7 +100,18 @@ pub struct Summary {
     pub max_displacement_m: f64,
     pub max_plastic_strain: f64,
     pub initial_state: Option<RampReport>,
+    /// Where a run that stopped itself broke down (`None` otherwise).
+    pub breakdown: Option<BreakdownReport>,
     pub threads: usize,
+}
+
+/// The step, time and particle of a breakdown (`summary.json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct BreakdownReport {
+    pub step: u64,
+    pub time_s: f64,
+    /// The particle set, id, position and bad field, where one particle is to blame.
+    pub particle: Option<crate::integrate::Culprit>,
 }
 
 /// How a run ended.
@@ -192,6 +203,7 @@ fn summarise(
         max_displacement_m: sim.max_displacement(),
         max_plastic_strain: sim.soil.plastic_strain.iter().copied().fold(0.0, f64::max),
         initial_state: sim.ramp,
+        breakdown: None,
         threads: rayon::current_num_threads(),
     }
 }
@@ -346,7 +358,12 @@ pub fn run_with(
         }
         (None, None) => (false, "max_steps".to_string(), String::new()),
     };
-    let summary = summarise(&sim, finished, &reason, message, wall);
+    let mut summary = summarise(&sim, finished, &reason, message, wall);
+    summary.breakdown = breakdown.as_ref().map(|b| BreakdownReport {
+        step: b.at().0,
+        time_s: b.at().1,
+        particle: b.culprit().cloned(),
+    });
     if let Err(e) = write_summary(dir, &summary) {
         io_error.get_or_insert(e);
     }

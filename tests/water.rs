@@ -422,7 +422,7 @@ fn spray_leaving_the_tank_is_removed_and_a_burst_of_it_stops_the_run() {
         stopped = sim.step(0.4).err();
     }
     match stopped {
-        Some(geosph::integrate::Breakdown::SprayBurst { count }) => {
+        Some(geosph::integrate::Breakdown::SprayBurst { count, .. }) => {
             assert!(count as usize > n0 / 100, "{count}")
         }
         other => panic!(

@@ -37,23 +37,63 @@ pub struct StageTimers {
     pub output: f64,
 }
 
-/// Why a run stopped before its end time.
+/// The particle at which a run's breakdown was found, and what went bad there.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Culprit {
+    /// "soil" or "water".
+    pub set: &'static str,
+    pub id: u32,
+    /// Where it is (not finite when that is what went bad).
+    pub position: [f64; 2],
+    /// Where a soil particle started (`None` for water).
+    pub initial_position: Option<[f64; 2]>,
+    /// "position", "velocity", "stress" or "pressure" (not finite), "speed" (above the bound),
+    /// or "outside the domain" (through a wall).
+    pub field: &'static str,
+}
+
+impl std::fmt::Display for Culprit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [x, y] = self.position;
+        let (set, id) = (self.set, self.id);
+        write!(f, "{set} particle {id} at ({x:.4e}, {y:.4e}) m")?;
+        match self.initial_position {
+            Some([x0, y0]) => write!(f, " (started at ({x0:.4e}, {y0:.4e}) m)"),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Why a run stopped before its end time, at which step and simulated time.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Breakdown {
+    /// A non-finite value (the culprit is `None` when only the acceleration bound was).
     NotFinite {
         step: u64,
+        time: f64,
+        culprit: Option<Culprit>,
+    },
+    /// A soil particle faster than the soil's P-wave speed: no physical motion is.
+    TooFast {
+        step: u64,
+        time: f64,
+        culprit: Culprit,
+        speed: f64,
+        bound: f64,
     },
     ParticlesLost {
+        step: u64,
+        time: f64,
         count: usize,
+        culprit: Culprit,
     },
     /// More than [`MAX_ESCAPED_FRACTION`] of the water was thrown out of the domain: a blow-up,
     /// not spray.
-    SprayBurst {
-        count: u64,
-    },
+    SprayBurst { step: u64, time: f64, count: u64 },
     /// The water's pressure system could not be built or factored.
     PressureSolve {
         step: u64,
+        time: f64,
         message: String,
     },
 }
@@ -62,9 +102,32 @@ impl Breakdown {
     pub fn exit_reason(&self) -> &'static str {
         match self {
             Breakdown::NotFinite { .. } => "nan",
+            Breakdown::TooFast { .. } => "too_fast",
             Breakdown::ParticlesLost { .. } => "particles_lost",
             Breakdown::SprayBurst { .. } => "spray_burst",
             Breakdown::PressureSolve { .. } => "pressure_solve",
+        }
+    }
+
+    /// The step and the simulated time (s) at which it was found.
+    pub fn at(&self) -> (u64, f64) {
+        match self {
+            Breakdown::NotFinite { step, time, .. }
+            | Breakdown::TooFast { step, time, .. }
+            | Breakdown::ParticlesLost { step, time, .. }
+            | Breakdown::SprayBurst { step, time, .. }
+            | Breakdown::PressureSolve { step, time, .. } => (*step, *time),
+        }
+    }
+
+    /// The particle it was found at, where one is known.
+    pub fn culprit(&self) -> Option<&Culprit> {
+        match self {
+            Breakdown::NotFinite { culprit, .. } => culprit.as_ref(),
+            Breakdown::TooFast { culprit, .. } | Breakdown::ParticlesLost { culprit, .. } => {
+                Some(culprit)
+            }
+            Breakdown::SprayBurst { .. } | Breakdown::PressureSolve { .. } => None,
         }
     }
 }
@@ -72,18 +135,52 @@ impl Breakdown {
 impl std::fmt::Display for Breakdown {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Breakdown::NotFinite { step } => {
-                write!(f, "a non-finite value appeared at step {step}")
-            }
-            Breakdown::ParticlesLost { count } => {
-                write!(f, "{count} particles left the domain")
-            }
-            Breakdown::SprayBurst { count } => {
-                write!(f, "{count} water particles were thrown out of the domain")
-            }
-            Breakdown::PressureSolve { step, message } => {
-                write!(f, "step {step}: {message}")
-            }
+            Breakdown::NotFinite {
+                step,
+                time,
+                culprit,
+            } => match culprit {
+                Some(c) => write!(
+                    f,
+                    "step {step}, t = {time:.6e} s: a non-finite {} at {c}",
+                    c.field
+                ),
+                None => write!(
+                    f,
+                    "step {step}, t = {time:.6e} s: a non-finite acceleration"
+                ),
+            },
+            Breakdown::TooFast {
+                step,
+                time,
+                culprit,
+                speed,
+                bound,
+            } => write!(
+                f,
+                "step {step}, t = {time:.6e} s: {culprit} moves at {speed:.4e} m/s, above the \
+                 soil's P-wave speed {bound:.4e} m/s"
+            ),
+            Breakdown::ParticlesLost {
+                step,
+                time,
+                count,
+                culprit,
+            } => write!(
+                f,
+                "step {step}, t = {time:.6e} s: {count} particles left the domain, the first \
+                 {culprit}"
+            ),
+            Breakdown::SprayBurst { step, time, count } => write!(
+                f,
+                "step {step}, t = {time:.6e} s: {count} water particles were thrown out of the \
+                 domain"
+            ),
+            Breakdown::PressureSolve {
+                step,
+                time,
+                message,
+            } => write!(f, "step {step}, t = {time:.6e} s: {message}"),
         }
     }
 }
@@ -338,7 +435,10 @@ impl Simulation {
             radius,
             true,
         );
-        if !self.walls.is_empty() {
+        if self.walls.is_empty() {
+            // a scene without walls: every soil particle has none
+            self.soil_wall = NeighbourList::none(self.soil.len());
+        } else {
             let wall_grid = CellGrid::new(&self.walls.position, radius);
             self.soil_wall = NeighbourList::build(
                 &self.soil.position,
@@ -426,6 +526,7 @@ impl Simulation {
             .step(&mut self.water, walls_for_water, &g, (dt, stable), skeleton)
             .map_err(|FluidError::Solver(e)| Breakdown::PressureSolve {
                 step: self.steps,
+                time: self.time,
                 message: e.to_string(),
             })?;
         if let Some(coupling) = self.coupling.as_mut() {
@@ -529,36 +630,114 @@ impl Simulation {
         w.retain(&keep);
     }
 
+    /// The first soil, else water, particle (by index) at which `soil_bad` / `water_bad` name
+    /// a bad field.
+    fn first_bad(
+        &self,
+        soil_bad: impl Fn(usize) -> Option<&'static str>,
+        water_bad: impl Fn(usize) -> Option<&'static str>,
+    ) -> Option<Culprit> {
+        let at = |x: &nalgebra::Vector2<f64>| [x.x, x.y];
+        let culprit = |set, id, x: &nalgebra::Vector2<f64>, field| Culprit {
+            set,
+            id,
+            position: at(x),
+            initial_position: None,
+            field,
+        };
+        let (s, w) = (&self.soil, &self.water);
+        (0..s.len())
+            .find_map(|i| {
+                soil_bad(i).map(|f| Culprit {
+                    initial_position: Some(at(&s.initial_position[i])),
+                    ..culprit("soil", s.id[i], &s.position[i], f)
+                })
+            })
+            .or_else(|| {
+                (0..w.len()).find_map(|i| {
+                    water_bad(i).map(|f| culprit("water", w.id[i], &w.position[i], f))
+                })
+            })
+    }
+
     fn check_state(&self) -> Result<(), Breakdown> {
-        let s = &self.soil;
-        let w = &self.water;
-        let finite = s
-            .position
-            .iter()
-            .zip(&s.velocity)
-            .chain(w.position.iter().zip(&w.velocity))
-            .all(|(x, v)| x.iter().chain(v.iter()).all(|c| c.is_finite()))
-            && s.stress.iter().all(|m| m.iter().all(|c| c.is_finite()))
-            && w.pressure.iter().all(|p| p.is_finite());
-        if !finite || !self.max_acceleration.is_finite() {
-            return Err(Breakdown::NotFinite { step: self.steps });
+        let (s, w) = (&self.soil, &self.water);
+        let (step, time) = (self.steps, self.time);
+        let bad = |v: &[f64]| !v.iter().all(|c| c.is_finite());
+        // the fields in the order a non-finite value spreads within a step (a stress or a
+        // pressure first, the velocities and positions of its neighbours after it), so that the
+        // particle named is where it started
+        let not_finite = (self.first_bad(
+            |i| bad(s.stress[i].as_slice()).then_some("stress"),
+            |_| None,
+        ))
+        .or_else(|| {
+            self.first_bad(
+                |_| None,
+                |i| (!w.pressure[i].is_finite()).then_some("pressure"),
+            )
+        })
+        .or_else(|| {
+            self.first_bad(
+                |i| bad(s.velocity[i].as_slice()).then_some("velocity"),
+                |i| bad(w.velocity[i].as_slice()).then_some("velocity"),
+            )
+        })
+        .or_else(|| {
+            self.first_bad(
+                |i| bad(s.position[i].as_slice()).then_some("position"),
+                |i| bad(w.position[i].as_slice()).then_some("position"),
+            )
+        });
+        if not_finite.is_some() || !self.max_acceleration.is_finite() {
+            return Err(Breakdown::NotFinite {
+                step,
+                time,
+                culprit: not_finite,
+            });
+        }
+        if let Some(bound) = self.soil_stage.as_ref().map(|st| st.max_wave_speed()) {
+            let fast = |i: usize| (s.velocity[i].norm() > bound).then_some("speed");
+            if let Some(culprit) = self.first_bad(fast, |_| None) {
+                let i = (0..s.len())
+                    .find(|&i| fast(i).is_some())
+                    .expect("found above");
+                return Err(Breakdown::TooFast {
+                    step,
+                    time,
+                    culprit,
+                    speed: s.velocity[i].norm(),
+                    bound,
+                });
+            }
         }
         let escaped = self.water_escaped as f64;
         if escaped > MAX_ESCAPED_FRACTION * (w.len() as f64 + escaped) {
             return Err(Breakdown::SprayBurst {
+                step,
+                time,
                 count: self.water_escaped,
             });
         }
         // soil anywhere outside the domain; water only below it (the rest was spray, removed)
         let (lo, hi) = self.domain;
-        let lost = s
-            .position
-            .iter()
-            .filter(|x| x.x < lo.x || x.y < lo.y || x.x > hi.x || x.y > hi.y)
-            .count()
+        let outside =
+            |x: &nalgebra::Vector2<f64>| x.x < lo.x || x.y < lo.y || x.x > hi.x || x.y > hi.y;
+        let lost = s.position.iter().filter(|x| outside(x)).count()
             + w.position.iter().filter(|x| x.y < lo.y).count();
         if lost > 0 {
-            return Err(Breakdown::ParticlesLost { count: lost });
+            let culprit = self
+                .first_bad(
+                    |i| outside(&s.position[i]).then_some("outside the domain"),
+                    |i| (w.position[i].y < lo.y).then_some("outside the domain"),
+                )
+                .expect("counted above");
+            return Err(Breakdown::ParticlesLost {
+                step,
+                time,
+                count: lost,
+                culprit,
+            });
         }
         Ok(())
     }

@@ -130,6 +130,14 @@ pub struct NeighbourList {
 }
 
 impl NeighbourList {
+    /// A list of `queries` particles with no neighbours.
+    pub fn none(queries: usize) -> Self {
+        NeighbourList {
+            start: vec![0; queries + 1],
+            targets: Vec::new(),
+        }
+    }
+
     /// Neighbours of query particle `i`.
     #[inline]
     pub fn of(&self, i: usize) -> &[u32] {

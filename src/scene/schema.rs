@@ -58,9 +58,13 @@ pub struct TimeSection {
     pub end: f64,
     /// Interval between output frames (s).
     pub output_interval: f64,
-    /// Courant number for the time step (≤ 0.2 by default).
+    /// Courant number for the time step (0.2 by default, at most 0.4).
     #[serde(default = "default_cfl")]
     pub cfl: f64,
+    /// Lets `cfl` go past 0.4, up to 2: for testing that an unstable run is caught (exit 3),
+    /// never for results.
+    #[serde(default)]
+    pub allow_unstable_cfl: bool,
     /// Interval between probe samples (s); default a tenth of the output interval. A probe is
     /// sampled at the first step end at or after each multiple (steps are not shortened for it).
     #[serde(default)]

@@ -45,10 +45,14 @@ pub(super) fn check(scene: &Scene) -> Check {
     if let Some(p) = c.time.probe_interval {
         positive("time.probe_interval", p)?;
     }
-    if !(c.time.cfl > 0.0 && c.time.cfl <= 0.4) {
+    let cfl_max = if c.time.allow_unstable_cfl { 2.0 } else { 0.4 };
+    if !(c.time.cfl > 0.0 && c.time.cfl <= cfl_max) {
         return fail(
             "time.cfl",
-            format!("must lie in (0, 0.4] (0.2 recommended), got {}", c.time.cfl),
+            format!(
+                "must lie in (0, {cfl_max}] (0.2 recommended), got {}",
+                c.time.cfl
+            ),
         );
     }
     if c.physics.gravity.len() != 2 || c.physics.gravity.iter().any(|g| !g.is_finite()) {

@@ -677,7 +677,11 @@ impl<'a> Model<'a> {
     /// layer boundaries and the phreatic line.
     fn slice_edges(&self, c: &Circle, entry: f64, exit: f64, slices: usize) -> Vec<f64> {
         let mut stops = vec![entry, exit];
-        for bottom in self.bottoms.iter().chain(self.phreatic.map(<[_]>::to_vec).as_ref()) {
+        for bottom in self
+            .bottoms
+            .iter()
+            .chain(self.phreatic.map(<[_]>::to_vec).as_ref())
+        {
             arc_crossings(bottom, c, &mut stops);
         }
         stops.retain(|x| (entry..=exit).contains(x));
@@ -1292,7 +1296,10 @@ mod tests {
         let same = factor_of_safety(&deep.0, &c, 50).expect("ponded");
         let reference = factor_of_safety(&deep.1, &c, 50).expect("layered");
         println!("ponded toe on the hand circle: F = {same:.6}, layered γ/γ' {reference:.6}");
-        assert!((same / reference - 1.0).abs() < 1e-9, "{same} vs {reference}");
+        assert!(
+            (same / reference - 1.0).abs() < 1e-9,
+            "{same} vs {reference}"
+        );
         let pond: f64 = (slices(&deep.0, &c, 50).expect("slices").iter())
             .map(|s| s.loads.pond_moment)
             .sum();
