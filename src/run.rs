@@ -214,7 +214,9 @@ fn write_summary(dir: &Path, summary: &Summary) -> Result<(), OutputError> {
         path: path.clone(),
         source,
     })?;
-    std::fs::write(&path, text + "\n").map_err(OutputError::io(&path))
+    crate::output::write_atomically(&path, |tmp| {
+        std::fs::write(tmp, text + "\n").map_err(OutputError::io(&path))
+    })
 }
 
 /// Frame writer: VTU files under `frames/` and the PVD series.
@@ -310,11 +312,16 @@ pub fn run_with(
         loop {
             let t_out = Instant::now();
             if sim.time >= next_frame - 1e-12 * end {
-                if opts.frames {
-                    if let Err(e) = frames.write(&sim) {
-                        io_error = Some(e);
-                        break;
-                    }
+                // the probe lines so far reach the disk with each frame
+                let flushed = probes.as_mut().map_or(Ok(()), |p| p.flush());
+                let written = if opts.frames {
+                    frames.write(&sim)
+                } else {
+                    Ok(())
+                };
+                if let Err(e) = flushed.and(written) {
+                    io_error = Some(e);
+                    break;
                 }
                 on_output(&sim);
                 next_frame += case.time.output_interval;

@@ -207,9 +207,10 @@ fn a_non_finite_stress_is_named_where_it_appeared() {
     assert_eq!(broke.at(), (sim.steps, sim.time));
 }
 
-/// A soil particle faster than the soil's P-wave speed stops the run, named; and `cfl` past
-/// 0.4 is taken only with `time.allow_unstable_cfl` (the runs here stay stable up to cfl = 2:
-/// measured on the Griffiths & Lane slope and thesis slope 2 at 0.5 m).
+/// A soil particle far faster than sound stops the run, named; `cfl` past 0.4 is taken only
+/// with `time.allow_unstable_cfl`, and a run forced to cfl = 8 (20 times the bound) is stopped
+/// (exit 3). (The soil's step is set by the acceleration bound as much as by the wave speed:
+/// the Griffiths & Lane slope at 0.5 m runs 2 s at cfl = 4 without harm, measured.)
 #[test]
 fn a_particle_faster_than_sound_is_named() {
     let scene = common::shipped("griffiths_lane_1999_ex1", &["numerics.spacing=0.5"]);
@@ -229,4 +230,28 @@ fn a_particle_faster_than_sound_is_named() {
     };
     assert!(cfl(&[]).unwrap_err().to_string().contains("time.cfl"));
     assert!(cfl(&["time.allow_unstable_cfl=true"]).is_ok());
+    let dir = common::temp_dir("cfl8");
+    let run = Command::new(env!("CARGO_BIN_EXE_geosph"))
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .args(["--set", "numerics.spacing=0.5", "--set", "time.end=2"])
+        .args([
+            "--set",
+            "time.cfl=8",
+            "--set",
+            "time.allow_unstable_cfl=true",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        run.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
 }

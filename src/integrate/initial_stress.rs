@@ -27,6 +27,24 @@ pub struct RampReport {
     pub last_quarter_mean_displacement_m: f64,
 }
 
+impl RampReport {
+    /// The report of a ramp that broke down before its end: every measure unknown (NaN).
+    pub fn unfinished() -> Self {
+        RampReport {
+            ramp_time_s: f64::NAN,
+            settle_time_s: f64::NAN,
+            damping_per_s: f64::NAN,
+            steps: 0,
+            kinetic_energy_ratio: f64::NAN,
+            max_plastic_strain: f64::NAN,
+            max_displacement_m: f64::NAN,
+            third_quarter_displacement_m: f64::NAN,
+            last_quarter_displacement_m: f64::NAN,
+            last_quarter_mean_displacement_m: f64::NAN,
+        }
+    }
+}
+
 /// σ_yy = −g Σ ρ dz over the soil above each particle in its lattice column (half its own
 /// cell included), σ_xx = σ_zz = K0 σ_yy; K0 = 1 − sin φ (Jaky) unless given, ν/(1−ν) for a
 /// linear elastic material. σ is the effective stress: saturated soil weighs its buoyant

@@ -73,7 +73,8 @@ pub enum Breakdown {
         time: f64,
         culprit: Option<Culprit>,
     },
-    /// A soil particle faster than the soil's P-wave speed: no physical motion is.
+    /// A soil particle faster than [`TOO_FAST_WAVE_SPEEDS`] times the soil's largest P-wave
+    /// speed plus the speed of a free fall over the domain's height: a blow-up.
     TooFast {
         step: u64,
         time: f64,
@@ -667,28 +668,27 @@ impl Simulation {
         // the fields in the order a non-finite value spreads within a step (a stress or a
         // pressure first, the velocities and positions of its neighbours after it), so that the
         // particle named is where it started
-        let not_finite = (self.first_bad(
-            |i| bad(s.stress[i].as_slice()).then_some("stress"),
-            |_| None,
-        ))
-        .or_else(|| {
-            self.first_bad(
-                |_| None,
-                |i| (!w.pressure[i].is_finite()).then_some("pressure"),
-            )
-        })
-        .or_else(|| {
-            self.first_bad(
-                |i| bad(s.velocity[i].as_slice()).then_some("velocity"),
-                |i| bad(w.velocity[i].as_slice()).then_some("velocity"),
-            )
-        })
-        .or_else(|| {
-            self.first_bad(
-                |i| bad(s.position[i].as_slice()).then_some("position"),
-                |i| bad(w.position[i].as_slice()).then_some("position"),
-            )
-        });
+        let soil_density = |i: usize| (!s.density[i].is_finite()).then_some("density");
+        let stress = |i: usize| bad(s.stress[i].as_slice()).then_some("stress");
+        let not_finite = (self.first_bad(|i| soil_density(i).or_else(|| stress(i)), |_| None))
+            .or_else(|| {
+                self.first_bad(
+                    |_| None,
+                    |i| (!w.pressure[i].is_finite()).then_some("pressure"),
+                )
+            })
+            .or_else(|| {
+                self.first_bad(
+                    |i| bad(s.velocity[i].as_slice()).then_some("velocity"),
+                    |i| bad(w.velocity[i].as_slice()).then_some("velocity"),
+                )
+            })
+            .or_else(|| {
+                self.first_bad(
+                    |i| bad(s.position[i].as_slice()).then_some("position"),
+                    |i| bad(w.position[i].as_slice()).then_some("position"),
+                )
+            });
         if not_finite.is_some() || !self.max_acceleration.is_finite() {
             return Err(Breakdown::NotFinite {
                 step,
@@ -696,7 +696,10 @@ impl Simulation {
                 culprit: not_finite,
             });
         }
-        if let Some(bound) = self.soil_stage.as_ref().map(|st| st.max_wave_speed()) {
+        let fall = (2.0 * self.gravity.norm() * (self.domain.1.y - self.domain.0.y)).sqrt();
+        let bound =
+            (self.soil_stage.as_ref()).map(|st| TOO_FAST_WAVE_SPEEDS * st.max_wave_speed() + fall);
+        if let Some(bound) = bound {
             let fast = |i: usize| (s.velocity[i].norm() > bound).then_some("speed");
             if let Some(culprit) = self.first_bad(fast, |_| None) {
                 let i = (0..s.len())
@@ -771,6 +774,9 @@ impl Simulation {
             .fold(0.0, f64::max)
     }
 }
+
+/// Soil faster than this many P-wave speeds (beyond a free fall's speed) has blown up.
+pub const TOO_FAST_WAVE_SPEEDS: f64 = 10.0;
 
 /// More spray than this share of the water leaving the domain is not spray but a blow-up (the
 /// run stops): on the Buchner tank at 0.02 m (1800 particles) a run throws out at most 1 or 2

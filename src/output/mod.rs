@@ -38,6 +38,28 @@ pub enum OutputError {
     },
 }
 
+/// Test hook: a run aborts between writing the file of this name and renaming it into place.
+pub const ABORT_BEFORE_RENAME: &str = "GEOSPH_TEST_ABORT_BEFORE_RENAME";
+
+/// Writes `path` by `write` to a hidden name beside it (`.NAME`, the same extension) and
+/// renames it into place, so that a run killed mid-write leaves the old file or the new one,
+/// never half of one.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), OutputError>,
+) -> Result<(), OutputError> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}"));
+    write(&tmp)?;
+    if std::env::var_os(ABORT_BEFORE_RENAME).is_some_and(|v| v.to_string_lossy() == name) {
+        std::process::abort();
+    }
+    std::fs::rename(&tmp, path).map_err(OutputError::io(path))
+}
+
 impl OutputError {
     /// A closure that wraps an io::Error with `path` (for `map_err`).
     pub fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {

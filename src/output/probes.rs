@@ -193,7 +193,10 @@ impl ProbeWriters {
                     kernel.h,
                 ),
             };
-            writeln!(w, "{t:.6e},{value:.9e}").map_err(OutputError::io(path))?;
+            // one write per line: a buffer flushed when full never splits a line
+            let line = format!("{t:.6e},{value:.9e}\n");
+            w.write_all(line.as_bytes())
+                .map_err(OutputError::io(path))?;
         }
         Ok(())
     }

@@ -5,7 +5,6 @@
 use super::{soil_scalar, OutputError};
 use crate::particles::{FluidSet, SoilSet, WallSet};
 use crate::scene::SoilField;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use vtkio::model::*;
 
@@ -40,9 +39,11 @@ fn write_vtu(path: &Path, title: &str, piece: UnstructuredGridPiece) -> Result<(
         data: DataSet::inline(piece),
         file_path: None,
     };
-    vtk.export(path).map_err(|source| OutputError::Vtk {
-        path: path.to_path_buf(),
-        source,
+    super::write_atomically(path, |tmp| {
+        vtk.export(tmp).map_err(|source| OutputError::Vtk {
+            path: path.to_path_buf(),
+            source,
+        })
     })
 }
 
@@ -187,10 +188,8 @@ impl Series {
             ));
         }
         text.push_str("  </Collection>\n</VTKFile>\n");
-        let tmp = self.path.with_extension("pvd.tmp");
-        std::fs::File::create(&tmp)
-            .and_then(|mut f| f.write_all(text.as_bytes()))
-            .and_then(|_| std::fs::rename(&tmp, &self.path))
-            .map_err(OutputError::io(&self.path))
+        super::write_atomically(&self.path, |tmp| {
+            std::fs::write(tmp, text).map_err(OutputError::io(&self.path))
+        })
     }
 }

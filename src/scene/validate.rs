@@ -45,7 +45,7 @@ pub(super) fn check(scene: &Scene) -> Check {
     if let Some(p) = c.time.probe_interval {
         positive("time.probe_interval", p)?;
     }
-    let cfl_max = if c.time.allow_unstable_cfl { 2.0 } else { 0.4 };
+    let cfl_max = if c.time.allow_unstable_cfl { 10.0 } else { 0.4 };
     if !(c.time.cfl > 0.0 && c.time.cfl <= cfl_max) {
         return fail(
             "time.cfl",

@@ -20,7 +20,7 @@
 //! strengthens the soil, so the bracket reaches below 1 for slopes that fail under gravity.
 
 use super::{bishop, failure, section, StabilityError};
-use crate::integrate::Simulation;
+use crate::integrate::{RampReport, Simulation};
 use crate::scene::{InitialStress, MaterialSpec, Scene, YieldMatch};
 use serde::Serialize;
 
@@ -137,7 +137,12 @@ pub fn trial(scene: &Scene, factor: f64) -> Result<(Trial, Simulation), Stabilit
         *settle_time = Some(4.0 * period);
     }
     let broke = sim.ramp_gravity(|_, _| {}).err();
-    let r = sim.ramp.ok_or(StabilityError::NotSettled)?;
+    // a trial that broke down (its ramp unfinished) has failed
+    let r = match (sim.ramp, &broke) {
+        (Some(r), _) => r,
+        (None, Some(_)) => RampReport::unfinished(),
+        (None, None) => return Err(StabilityError::NotSettled),
+    };
     let failed = broke.is_some() || r.kinetic_energy_ratio > AT_REST_KINETIC_ENERGY;
     let criterion = failure::judge(&sim.soil, face_height(scene), sim.spacing());
     Ok((

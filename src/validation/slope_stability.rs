@@ -1,7 +1,8 @@
 //! Factors of safety of the slope cases by Bishop's simplified method and by SPH strength
 //! reduction, side by side; the published references for Griffiths & Lane (1999) and ACADS
 //! EX1(a), read from `validation/data/slope_fos_references.csv`; the SPH slip band with the Bishop
-//! critical circle drawn on it and the distances between their entry and exit points.
+//! critical circle drawn on it and the distances between their entry and exit points; and
+//! Bishop's factor of the Griffiths & Lane slope through a slow drawdown.
 
 use super::references::Quoted;
 use super::{Check, Paths, Section, Table, ValidationError};
@@ -292,13 +293,14 @@ fn slow_drawdown(sec: &mut Section, paths: &Paths) -> Result<(), ValidationError
     let saturated = layer.saturated_unit_weight.unwrap_or(layer.unit_weight);
     let buoyant = fos(&dry_with(saturated - wet.unit_weight_water))?;
     let dry = fos(&dry_with(layer.unit_weight))?;
-    for (label, share, expected) in [("under water", 1.1, buoyant), ("at the toe", 0.0, dry)] {
-        let got = curve
-            .iter()
-            .find(|c| c.0 == share)
-            .map_or(f64::NAN, |c| c.1);
+    let ends = [
+        ("above the crest", curve.first(), buoyant),
+        ("at the firm base (a consistency check)", curve.last(), dry),
+    ];
+    for (label, end, expected) in ends {
+        let (share, got) = end.copied().unwrap_or((f64::NAN, f64::NAN));
         sec.checks.push(Check {
-            name: format!("slow drawdown, water {label} (L/H = {share})"),
+            name: format!("slow drawdown, water {label} (L/H = {share:.1})"),
             reference: if share > 0.0 {
                 format!("the dry section with γ' = γsat − γw: F = {expected:.4}")
             } else {
