@@ -12,8 +12,7 @@
 mod common;
 
 use geosph::integrate::{Simulation, StepLimit};
-use geosph::output::probes;
-use nalgebra::Vector2;
+use geosph::validation::pore_water;
 
 /// Runs `sim` to `t_end`; false when the run stopped itself.
 fn run_to(sim: &mut Simulation, t_end: f64) -> bool {
@@ -109,75 +108,31 @@ fn held_submerged_layer_keeps_hydrostatic_pore_pressure_whatever_the_conductivit
     assert!((steps[1] / steps[0] - 1.0).abs() < 0.1, "steps {steps:?}");
 }
 
-/// The seepage down a column of sand 0.4 m tall over an open base at y = 0.3 m (the Darcy and
-/// sieve columns): the discharge q (m/s, downwards) through a window 0.1 m wide (more than 2h)
-/// and 0.16 m tall in the middle of the sand (mean of n (v_w − v_s) over its pore water; the
-/// window keeps 2h from the walls, whose hydrostatic mirror slows the seepage beside them), the
-/// hydraulic gradient i = 1 + (dp/dz)/γw from a least-squares line through the window's pore
-/// pressures, and Δh/L from the water level (L = 0.4 m, Δh from the surface to the base).
-fn seepage_through_window(sim: &Simulation) -> (f64, f64, f64) {
-    let w = &sim.water;
-    let window: Vec<usize> = (0..w.len())
-        .filter(|&i| {
-            let x = &w.position[i];
-            x.x > 0.05 && x.x < 0.15 && x.y > 0.42 && x.y < 0.58
-        })
-        .collect();
-    let count = window.len() as f64;
-    let q = -(window.iter())
-        .map(|&i| w.porosity[i] * w.seepage_velocity(i).y)
-        .sum::<f64>()
-        / count;
-    let mean_y = window.iter().map(|&i| w.position[i].y).sum::<f64>() / count;
-    let mean_p = window.iter().map(|&i| w.pressure[i]).sum::<f64>() / count;
-    let (sxy, sxx) = window.iter().fold((0.0, 0.0), |(a, b), &i| {
-        let dy = w.position[i].y - mean_y;
-        (a + dy * (w.pressure[i] - mean_p), b + dy * dy)
-    });
-    let gradient = 1.0 + sxy / sxx / GAMMA_W;
-    // the surface is half a spacing above the top particle of the ponded water
-    let top = w.position.iter().map(|x| x.y).fold(f64::MIN, f64::max);
-    (q, gradient, (top + 0.5 * sim.spacing() - 0.3) / 0.4)
-}
-
 /// The Darcy column at conductivity `k` after 0.1 s (40 drag relaxation times k/(n g) at
-/// k = 1e-2), measured by [`seepage_through_window`], with the case's discharge probe.
-fn darcy_column(k: f64) -> (f64, f64, f64, f64) {
-    let set = format!("material.0.hydraulic_conductivity={k}");
-    let mut sim = Simulation::new(common::shipped("darcy_column", &[&set])).unwrap();
-    assert!(run_to(&mut sim, 0.1), "the Darcy column stopped itself");
-    let w = &sim.water;
-    let (q, gradient, head_ratio) = seepage_through_window(&sim);
-    // the case's discharge probe: the line y = 0.5 from x = 0.15 to 0.05, normal down
-    let (from, to) = (Vector2::new(0.15, 0.5), Vector2::new(0.05, 0.5));
-    let probe = probes::discharge(w, &from, &to, sim.kernel.h) / 0.1;
-    println!(
-        "Darcy column k = {k}: q = {q:.4e} m/s (probe {probe:.4e}), k i = {:.4e} \
-         (i = {gradient:.4}), k Δh/L = {:.4e}",
-        k * gradient,
-        k * head_ratio
-    );
-    (q, probe, gradient, head_ratio)
-}
-
+/// k = 1e-2), measured as `geosph validate coupling` measures it: the discharge through a window
+/// in the middle of the sand and through a discharge probe across it, the gradient i from the
+/// window's pore pressures, and the head over the sand Δh/L.
 #[test]
 fn darcy_discharge_through_held_sand_is_k_times_the_gradient() {
     for k in [1e-2, 1e-3] {
-        let (q, probe, i, head_ratio) = darcy_column(k);
+        let c = pore_water::darcy_column(&common::validation_paths(), k, 0.1).unwrap();
+        let (q, i) = (c.discharge, c.gradient);
+        println!(
+            "Darcy column k = {k}: q = {q:.4e} m/s (probe {:.4e}), k i = {:.4e} (i = {i:.4}), \
+             k Δh/L = {:.4e}",
+            c.probe,
+            k * i,
+            k * c.head_ratio
+        );
+        assert!((q / (k * i) - 1.0).abs() < 0.03, "k = {k}: q {q} vs k i");
         assert!(
-            (q / (k * i) - 1.0).abs() < 0.03,
-            "k = {k}: q {q} vs k i {}",
-            k * i
+            (c.probe / (k * i) - 1.0).abs() < 0.03,
+            "k = {k}: the discharge probe reads {} m/s vs k i",
+            c.probe
         );
         assert!(
-            (probe / (k * i) - 1.0).abs() < 0.03,
-            "k = {k}: the discharge probe reads {probe} m/s vs k i {}",
-            k * i
-        );
-        assert!(
-            (q / (k * head_ratio) - 1.0).abs() < 0.05,
-            "k = {k}: q {q} vs k Δh/L {}",
-            k * head_ratio
+            (q / (k * c.head_ratio) - 1.0).abs() < 0.05,
+            "k = {k}: q {q} vs k Δh/L"
         );
     }
 }
@@ -196,11 +151,17 @@ fn seepage_presses_sand_onto_a_sieve_that_the_water_passes() {
     for k in [1e-2, 1e-3] {
         let set = format!("material.0.hydraulic_conductivity={k}");
         let mut sim = Simulation::new(common::shipped("sieve_column", &[&set])).unwrap();
+        let sand = pore_water::SandExtent::of(&sim);
         assert!(
             run_to(&mut sim, 0.1),
             "k = {k}: the sieve column stopped itself"
         );
-        let (q, gradient, head_ratio) = seepage_through_window(&sim);
+        let pore_water::Seepage {
+            discharge: q,
+            gradient,
+            head_ratio,
+            ..
+        } = pore_water::seepage(&sim, &sand, k);
         let s = &sim.soil;
         let lowest = s.position.iter().map(|x| x.y).fold(f64::MAX, f64::min);
         let top: Vec<usize> = (0..s.len())
@@ -332,49 +293,6 @@ fn the_time_step_is_set_by_the_soil_or_by_the_water() {
     assert_eq!(summary["time_step_limit_steps"]["soil_wave_speed"], 10);
 }
 
-/// The submerged layer with its sand free to move, at conductivity `k`, after 0.5 s: the
-/// pore-pressure error over γw D (below the top three water layers), the effective-stress error
-/// |σ'_v − γ' z| over γ' H (z below the sand's surface) as its largest value below the top three
-/// sand layers and as the mean over the middle third of the layer, the largest upward
-/// displacement in spacings, the smallest stable step, and whether every particle stayed.
-fn free_submerged_layer(k: f64) -> [f64; 6] {
-    let set = format!("material.0.hydraulic_conductivity={k}");
-    let mut sim = Simulation::new(common::shipped("submerged_layer", &[&set])).unwrap();
-    let n0 = sim.water.len();
-    let ran = run_to(&mut sim, 0.5);
-    let w = &sim.water;
-    let dx = sim.spacing();
-    let top = w.position.iter().map(|x| x.y).fold(f64::MIN, f64::max);
-    let p_err = (w.position.iter().zip(&w.pressure))
-        .filter(|(x, _)| x.y < top - 2.5 * dx)
-        .map(|(x, p)| (p - GAMMA_W * (top - x.y)).abs())
-        .fold(0.0, f64::max)
-        / (GAMMA_W * 0.4);
-    let s = &sim.soil;
-    let (gamma_b, height) = (0.6 * (2650.0 - 1000.0) * 9.81, 0.2);
-    let error = |i: usize| {
-        (-s.stress[i][(1, 1)] - gamma_b * (height - s.position[i].y)).abs() / (gamma_b * height)
-    };
-    let below_top = (0..s.len()).filter(|&i| s.initial_position[i].y < height - 3.0 * dx);
-    let sigma_max = below_top.map(error).fold(0.0, f64::max);
-    let middle: Vec<usize> = (0..s.len())
-        .filter(|&i| (s.initial_position[i].y - 0.5 * height).abs() < height / 6.0)
-        .collect();
-    let sigma_mid = middle.iter().map(|&i| error(i)).sum::<f64>() / middle.len() as f64;
-    let heave = (0..s.len())
-        .map(|i| s.position[i].y - s.initial_position[i].y)
-        .fold(0.0, f64::max)
-        / dx;
-    println!(
-        "free submerged layer k = {k}: |p − γw d| ≤ {p_err:.4} γw D, |σ'_v − γ' z| ≤ \
-         {sigma_max:.4} γ' H (middle third, mean {sigma_mid:.4}), heave ≤ {heave:.1e} dx, \
-         {} steps, dt_min {:.3e} s",
-        sim.steps, sim.dt_min
-    );
-    let kept = f64::from(u8::from(ran && w.len() == n0));
-    [p_err, sigma_max, sigma_mid, heave, sim.dt_min, kept]
-}
-
 /// The skeleton carries its buoyant weight: without the pore pressure's −(1 − n) ∇p on the sand
 /// its effective stress would settle on (1 − n) ρs/((1 − n)(ρs − ρw)) = 1.6 times γ' z (60% off;
 /// derived, not run). Measured and not met (so not asserted): |σ'_v − γ' z| ≤ 0.05 γ' H over the
@@ -386,14 +304,26 @@ fn free_submerged_layer(k: f64) -> [f64; 6] {
 fn submerged_sand_free_to_move_stays_at_rest_on_its_buoyant_weight() {
     let mut steps = Vec::new();
     for k in [1e-3, 1e-6] {
-        let [_, _, sigma_mid, heave, dt, kept] = free_submerged_layer(k);
-        assert!(kept == 1.0, "k = {k}: water lost or the run stopped");
+        let set = [format!("material.0.hydraulic_conductivity={k}")];
+        let layer = pore_water::submerged_layer(&common::validation_paths(), &set, 0.5).unwrap();
+        println!(
+            "free submerged layer k = {k}: |p − γw d| ≤ {:.4} γw D, |σ'_v − γ' z| ≤ {:.4} γ' H \
+             (middle third, mean {:.4}), heave ≤ {:.1e} dx, {} steps, dt_min {:.3e} s",
+            layer.pressure_error,
+            layer.stress_error_max,
+            layer.stress_error_middle,
+            layer.heave_dx,
+            layer.steps,
+            layer.dt_min
+        );
+        assert!(layer.kept, "k = {k}: water lost or the run stopped");
+        let sigma_mid = layer.stress_error_middle;
         assert!(
             sigma_mid < 0.05,
             "k = {k}: effective stress {sigma_mid} γ' H off"
         );
-        assert!(heave < 0.1, "k = {k}: heave {heave} dx");
-        steps.push(dt);
+        assert!(layer.heave_dx < 0.1, "k = {k}: heave {} dx", layer.heave_dx);
+        steps.push(layer.dt_min);
     }
     assert!((steps[1] / steps[0] - 1.0).abs() < 0.1, "steps {steps:?}");
 }

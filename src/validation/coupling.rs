@@ -1,4 +1,5 @@
-//! Pore water and soil: Terzaghi's one-dimensional consolidation of `cases/terzaghi_consolidation`
+//! Pore water and soil: the submerged layer at rest and the Darcy column ([`pore_water`]), then
+//! Terzaghi's one-dimensional consolidation of `cases/terzaghi_consolidation`
 //! against the Fourier series (validation/data/terzaghi_1d_consolidation.csv): the degree of
 //! consolidation U(T_v), the isochrones u/u0(z) and the initial excess pore pressure; the same
 //! for the stiff column (H = 0.25 m, dx = 0.01 m, k = 1e-5 m/s: the drag's relaxation time
@@ -6,7 +7,7 @@
 //! water carries the load, the column barely settles); and the time step at conductivities 100
 //! and 10 000 times smaller (reported: no limit of the step depends on k).
 
-use super::{Check, Paths, Section, ValidationError};
+use super::{pore_water, Check, Paths, Section, ValidationError};
 use crate::integrate::Simulation;
 use crate::output::plot::{Series, SeriesStyle};
 use crate::scene::{LoadSpec, MaterialSpec, Scene};
@@ -257,9 +258,10 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
     let (run, column) = consolidate(paths, &set, &wanted)?;
     let mut section = Section {
         name: "coupling".into(),
-        title: "Pore water and soil: Terzaghi consolidation".into(),
+        title: "Pore water and soil: at rest, Darcy seepage, Terzaghi consolidation".into(),
         ..Section::default()
     };
+    at_rest_and_seepage(&mut section, quick, paths)?;
     let reference = (&table, &u_series[..]);
     consolidation_checks(&mut section, "", &run, &column, spacing, reference)?;
     time_steps(&mut section, paths, &set, &run)?;
@@ -287,6 +289,122 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
     }
     figures(&mut section, paths, &table, &u_series, &run)?;
     Ok(section)
+}
+
+/// The submerged layer (free sand, k = 1e-3 and 1e-6 m/s, 0.5 s; `quick`: k = 1e-3 m/s, 0.1 s)
+/// and the Darcy column (k = 1e-2 and 1e-3 m/s, 0.1 s), with a figure each.
+fn at_rest_and_seepage(
+    section: &mut Section,
+    quick: bool,
+    paths: &Paths,
+) -> Result<(), ValidationError> {
+    let (ks, t_end) = if quick {
+        (&[1e-3][..], 0.1)
+    } else {
+        (&[1e-3, 1e-6][..], 0.5)
+    };
+    let mut layers = Vec::new();
+    for &k in ks {
+        let started = std::time::Instant::now();
+        let set = [format!("material.0.hydraulic_conductivity={k}")];
+        let layer = pore_water::submerged_layer(paths, &set, t_end)?;
+        let label = format!("k = {k:e} m/s, {t_end} s");
+        section
+            .checks
+            .extend(pore_water::layer_checks(&layer, &label));
+        section.text.push(format!(
+            "Submerged layer ({label}): {} steps, smallest {:.2e} s, {:.0} s wall time.",
+            layer.steps,
+            layer.dt_min,
+            started.elapsed().as_secs_f64()
+        ));
+        layers.push((k, layer));
+    }
+    let mut columns = Vec::new();
+    for k in [1e-2, 1e-3] {
+        let seepage = pore_water::darcy_column(paths, k, 0.1)?;
+        section.checks.extend(pore_water::seepage_checks(&seepage));
+        columns.push(seepage);
+    }
+    at_rest_figures(section, paths, &layers, &columns)
+}
+
+fn at_rest_figures(
+    section: &mut Section,
+    paths: &Paths,
+    layers: &[(f64, pore_water::LayerAtRest)],
+    columns: &[pore_water::Seepage],
+) -> Result<(), ValidationError> {
+    let colours = [(200, 30, 30), (30, 90, 200), (30, 150, 60)];
+    let mut series = vec![line("γw d, γ' z", vec![(0.0, 0.0), (1.0, 1.0)], (0, 0, 0))];
+    series.push(markers(
+        &format!("p/(γw D), k = {:e}", layers[0].0),
+        layers[0].1.pressure_rows.clone(),
+        colours[2],
+    ));
+    for (c, (k, layer)) in layers.iter().enumerate() {
+        series.push(markers(
+            &format!("σ'_v/(γ' H), k = {k:e}"),
+            layer.stress_rows.clone(),
+            colours[c % 2],
+        ));
+    }
+    section.line_figure(
+        paths,
+        "coupling_submerged_layer.png",
+        "Submerged sand layer at rest",
+        ("depth / height", "pressure or stress / weight × height"),
+        &series,
+        "The submerged layer free to move, at the end of its run: row means of the pore \
+         pressure over γw D against the depth below the water's surface over D, and of the \
+         vertical effective stress over γ' H against the depth below the sand's surface over H \
+         (circles); the hydrostatic and buoyant-weight closed forms are the diagonal.",
+    )?;
+    let c = &columns[0];
+    let mut series = vec![line(
+        "Darcy: head linear in the sand",
+        vec![(c.surface, c.surface), (c.surface, c.top), (c.base, c.base)],
+        (0, 0, 0),
+    )];
+    for (n, column) in columns.iter().enumerate() {
+        series.push(markers(
+            &format!("geosph, k = {:e}", column.conductivity),
+            column
+                .head_rows
+                .iter()
+                .map(|&(y, head)| (head, y))
+                .collect(),
+            colours[n % 2],
+        ));
+    }
+    section.line_figure(
+        paths,
+        "coupling_darcy_heads.png",
+        "Darcy column: hydraulic head",
+        ("head p/γw + y (m)", "y (m)"),
+        &series,
+        "The Darcy column after 0.1 s: row means of the head p/γw + y of the water between the \
+         window's sides (circles) against the head falling linearly through the held sand from \
+         the ponded water's surface to the open base (line).",
+    )
+}
+
+fn line(label: &str, points: Vec<(f64, f64)>, colour: (u8, u8, u8)) -> Series {
+    Series {
+        label: label.into(),
+        points,
+        colour,
+        style: SeriesStyle::Line,
+    }
+}
+
+fn markers(label: &str, points: Vec<(f64, f64)>, colour: (u8, u8, u8)) -> Series {
+    Series {
+        label: label.into(),
+        points,
+        colour,
+        style: SeriesStyle::Markers,
+    }
 }
 
 /// The checks of one consolidation run against the series (`reference`: its table and U rows):
@@ -476,18 +594,6 @@ fn figures(
     u_series: &[(f64, f64)],
     run: &Consolidation,
 ) -> Result<(), ValidationError> {
-    let line = |label: &str, points: Vec<(f64, f64)>, colour| Series {
-        label: label.into(),
-        points,
-        colour,
-        style: SeriesStyle::Line,
-    };
-    let markers = |label: &str, points: Vec<(f64, f64)>, colour| Series {
-        label: label.into(),
-        points,
-        colour,
-        style: SeriesStyle::Markers,
-    };
     let within = |p: &&(f64, f64)| p.0 <= 1.1;
     section.line_figure(
         paths,

@@ -8,6 +8,7 @@ pub mod coupling;
 pub mod dam_break;
 mod error;
 pub mod figures;
+pub mod pore_water;
 pub mod references;
 pub mod slope_stability;
 pub mod slopes;
