@@ -141,6 +141,25 @@ struct Consolidation {
     wall_s: f64,
 }
 
+/// The Terzaghi column's simulation (`set`: overrides), its constants and its top row of soil.
+fn load_column(
+    paths: &Paths,
+    set: &[String],
+) -> Result<(Simulation, Column, Vec<usize>), ValidationError> {
+    let run_error = |e: String| ValidationError::run("coupling", e);
+    let scene = Scene::load(&paths.case("terzaghi_consolidation"), set)
+        .map_err(|e| run_error(e.to_string()))?;
+    let sim = Simulation::new(scene).map_err(|e| run_error(e.to_string()))?;
+    let column = Column::of(&sim)?;
+    let top = (sim.soil.position.iter())
+        .map(|x| x.y)
+        .fold(f64::MIN, f64::max);
+    let top_row: Vec<usize> = (0..sim.soil.len())
+        .filter(|&i| sim.soil.position[i].y > top - 0.5 * sim.spacing())
+        .collect();
+    Ok((sim, column, top_row))
+}
+
 /// Runs the column (`set`: overrides) to the last T_v of `tv_avg`, sampling U there and the
 /// isochrones at [`ISOCHRONE_TV`]; u0 is the mean u/Δσ over the lower half at T_v = 0.01.
 fn consolidate(
@@ -149,20 +168,8 @@ fn consolidate(
     tv_avg: &[f64],
 ) -> Result<(Consolidation, Column), ValidationError> {
     let run_error = |e: String| ValidationError::run("coupling", e);
-    let scene = Scene::load(&paths.case("terzaghi_consolidation"), set)
-        .map_err(|e| run_error(e.to_string()))?;
     let started = std::time::Instant::now();
-    let mut sim = Simulation::new(scene).map_err(|e| run_error(e.to_string()))?;
-    let column = Column::of(&sim)?;
-    let top = sim
-        .soil
-        .position
-        .iter()
-        .map(|x| x.y)
-        .fold(f64::MIN, f64::max);
-    let top_row: Vec<usize> = (0..sim.soil.len())
-        .filter(|&i| sim.soil.position[i].y > top - 0.5 * sim.spacing())
-        .collect();
+    let (mut sim, column, top_row) = load_column(paths, set)?;
     let mut samples: Vec<f64> = tv_avg
         .iter()
         .copied()
@@ -492,17 +499,8 @@ fn undrained(
     let run_error = |e: String| ValidationError::run("coupling", e);
     let mut overrides = set.to_vec();
     overrides.push(format!("material.0.hydraulic_conductivity={UNDRAINED_K}"));
-    let scene = Scene::load(&paths.case("terzaghi_consolidation"), &overrides)
-        .map_err(|e| run_error(e.to_string()))?;
     let started = std::time::Instant::now();
-    let mut sim = Simulation::new(scene).map_err(|e| run_error(e.to_string()))?;
-    let column = Column::of(&sim)?;
-    let top = (sim.soil.position.iter())
-        .map(|x| x.y)
-        .fold(f64::MIN, f64::max);
-    let top_row: Vec<usize> = (0..sim.soil.len())
-        .filter(|&i| sim.soil.position[i].y > top - 0.5 * sim.spacing())
-        .collect();
+    let (mut sim, column, top_row) = load_column(paths, &overrides)?;
     while sim.time < UNDRAINED_TIME - 1e-12 {
         sim.step(UNDRAINED_TIME)
             .map_err(|b| run_error(format!("the undrained column stopped: {b}")))?;
@@ -565,10 +563,7 @@ fn time_steps(
     for k in [1e-5, 1e-7] {
         let mut overrides = set.to_vec();
         overrides.push(format!("material.0.hydraulic_conductivity={k}"));
-        let scene = Scene::load(&paths.case("terzaghi_consolidation"), &overrides)
-            .map_err(|e| ValidationError::run("coupling", e.to_string()))?;
-        let mut sim =
-            Simulation::new(scene).map_err(|e| ValidationError::run("coupling", e.to_string()))?;
+        let (mut sim, _, _) = load_column(paths, &overrides)?;
         for _ in 0..20 {
             sim.step(f64::INFINITY)
                 .map_err(|b| ValidationError::run("coupling", b.to_string()))?;
