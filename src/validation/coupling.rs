@@ -10,7 +10,7 @@
 use super::{pore_water, Check, Paths, Section, ValidationError};
 use crate::integrate::Simulation;
 use crate::output::plot::{Series, SeriesStyle};
-use crate::scene::{LoadSpec, MaterialSpec, Scene};
+use crate::scene::{LoadSpec, MaterialSpec};
 
 /// The reference series.
 pub const SERIES: &str = "terzaghi_1d_consolidation.csv";
@@ -146,10 +146,7 @@ fn load_column(
     paths: &Paths,
     set: &[String],
 ) -> Result<(Simulation, Column, Vec<usize>), ValidationError> {
-    let run_error = |e: String| ValidationError::run("coupling", e);
-    let scene = Scene::load(&paths.case("terzaghi_consolidation"), set)
-        .map_err(|e| run_error(e.to_string()))?;
-    let sim = Simulation::new(scene).map_err(|e| run_error(e.to_string()))?;
+    let sim = pore_water::load(paths, "terzaghi_consolidation", set)?;
     let column = Column::of(&sim)?;
     let top = (sim.soil.position.iter())
         .map(|x| x.y)
@@ -336,6 +333,8 @@ fn at_rest_and_seepage(
     at_rest_figures(section, paths, &layers, &columns)
 }
 
+/// The submerged layer's pressure and stress rows against the closed forms, and the Darcy
+/// columns' heads.
 fn at_rest_figures(
     section: &mut Section,
     paths: &Paths,
@@ -343,16 +342,18 @@ fn at_rest_figures(
     columns: &[pore_water::Seepage],
 ) -> Result<(), ValidationError> {
     let colours = [(200, 30, 30), (30, 90, 200), (30, 150, 60)];
+    // value on x, depth on y, as the isochrones
+    let flip = |rows: &[(f64, f64)]| rows.iter().map(|&(d, v)| (v, d)).collect();
     let mut series = vec![line("γw d, γ' z", vec![(0.0, 0.0), (1.0, 1.0)], (0, 0, 0))];
     series.push(markers(
         &format!("p/(γw D), k = {:e}", layers[0].0),
-        layers[0].1.pressure_rows.clone(),
+        flip(&layers[0].1.pressure_rows),
         colours[2],
     ));
     for (c, (k, layer)) in layers.iter().enumerate() {
         series.push(markers(
             &format!("σ'_v/(γ' H), k = {k:e}"),
-            layer.stress_rows.clone(),
+            flip(&layer.stress_rows),
             colours[c % 2],
         ));
     }
@@ -360,12 +361,16 @@ fn at_rest_figures(
         paths,
         "coupling_submerged_layer.png",
         "Submerged sand layer at rest",
-        ("depth / height", "pressure or stress / weight × height"),
+        (
+            "pressure or stress / (unit weight × height)",
+            "depth / height",
+        ),
         &series,
         "The submerged layer free to move, at the end of its run: row means of the pore \
-         pressure over γw D against the depth below the water's surface over D, and of the \
-         vertical effective stress over γ' H against the depth below the sand's surface over H \
-         (circles); the hydrostatic and buoyant-weight closed forms are the diagonal.",
+         pressure over γw D (the first run's) against the depth below the water's surface over \
+         D, and of the vertical effective stress over γ' H against the depth below the sand's \
+         surface over H (circles); the hydrostatic and buoyant-weight closed forms are the \
+         diagonal.",
     )?;
     let c = &columns[0];
     let mut series = vec![line(
@@ -396,6 +401,7 @@ fn at_rest_figures(
     )
 }
 
+/// A line series.
 fn line(label: &str, points: Vec<(f64, f64)>, colour: (u8, u8, u8)) -> Series {
     Series {
         label: label.into(),
@@ -405,6 +411,7 @@ fn line(label: &str, points: Vec<(f64, f64)>, colour: (u8, u8, u8)) -> Series {
     }
 }
 
+/// A series of circles.
 fn markers(label: &str, points: Vec<(f64, f64)>, colour: (u8, u8, u8)) -> Series {
     Series {
         label: label.into(),

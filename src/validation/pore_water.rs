@@ -2,8 +2,12 @@
 //! inputs: the submerged sand layer (`cases/submerged_layer`, free to move) keeps the
 //! hydrostatic pore pressure p = γw d and carries its buoyant weight, σ'_v = γ' z with
 //! γ' = (1 − n)(ρs − ρw) g; the Darcy column (`cases/darcy_column`, sand held in place) passes
-//! the discharge q = k i (Darcy 1856), i = 1 + (dp/dz)/γw from its own pore pressures, and
-//! q = k Δh/L from the heads at its ends.
+//! the discharge q = k i (Darcy 1856), i = −dh/dy with the head h = p/γw + y from its own pore
+//! pressures, and q = k Δh/L from the heads at its ends. γ' is the buoyant unit weight of a
+//! saturated soil of incompressible grains (Terzaghi 1943, §2); the tolerances are those of the
+//! coupling issue's tests. Measured and not met at the time of writing (so the report shows them
+//! failing): the free layer's pore pressure (0.034 γw D at k = 1e-3 m/s, at the soil face beside
+//! the walls) and its largest effective-stress error (0.067 γ' H, second row above the floor).
 
 use super::{Check, Paths, ValidationError};
 use crate::integrate::Simulation;
@@ -12,10 +16,11 @@ use crate::scene::Scene;
 use nalgebra::Vector2;
 
 /// The submerged layer at rest: its largest |p − γw d| below the top three water layers over
-/// γw D, its effective-stress error |σ'_v − γ' z| over γ' H as the largest below the top three
-/// sand layers and as the mean over the middle third of the layer, the largest upward
-/// displacement (spacings), the row means of p/(γw D) and σ'_v/(γ' H) against d/D and z/H, and
-/// the run's steps.
+/// γw D (d below the top water particle's centre, where the solve puts p = 0; D the water's depth
+/// over the floor, to its surface half a spacing above that centre), its effective-stress error |σ'_v − γ' z| over γ' H as the largest below the top three
+/// sand layers and as the mean over the middle third of the layer (z below the sand's surface,
+/// H its thickness), the largest upward displacement (spacings), the row means (d/D, p/(γw D))
+/// and (z/H, σ'_v/(γ' H)), and the run's steps. A non-finite field reads NaN, which fails.
 #[derive(Clone, Debug)]
 pub struct LayerAtRest {
     pub pressure_error: f64,
@@ -48,9 +53,16 @@ pub struct Seepage {
     pub base: f64,
     pub top: f64,
     pub surface: f64,
+    /// The run did not stop itself.
+    pub kept: bool,
 }
 
-fn load(paths: &Paths, case: &str, set: &[String]) -> Result<Simulation, ValidationError> {
+/// The simulation of `cases/CASE` with the overrides `set`.
+pub(super) fn load(
+    paths: &Paths,
+    case: &str,
+    set: &[String],
+) -> Result<Simulation, ValidationError> {
     let run_error = |e: String| ValidationError::run("coupling", e);
     let scene = Scene::load(&paths.case(case), set).map_err(|e| run_error(e.to_string()))?;
     Simulation::new(scene).map_err(|e| run_error(e.to_string()))
@@ -66,11 +78,21 @@ fn run_to(sim: &mut Simulation, t_end: f64) -> bool {
     true
 }
 
-/// Mean of `value` over each row (`coordinate` rounded to the spacing `dx`), sorted.
-fn row_means(points: impl Iterator<Item = (f64, f64)>, dx: f64) -> Vec<(f64, f64)> {
+/// The larger of `a` and `b`, NaN when either is (so a non-finite field fails its check).
+fn max_or_nan(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// Mean of `value` over each row of points (`at`, `value`) whose rows lie at `origin` + k `dx`,
+/// sorted by `at`.
+fn row_means(points: impl Iterator<Item = (f64, f64)>, origin: f64, dx: f64) -> Vec<(f64, f64)> {
     let mut rows: std::collections::BTreeMap<i64, (f64, f64, usize)> = Default::default();
     for (at, value) in points {
-        let row = rows.entry((at / dx).round() as i64).or_default();
+        let row = rows.entry(((at - origin) / dx).round() as i64).or_default();
         *row = (row.0 + at, row.1 + value, row.2 + 1);
     }
     (rows.into_values())
@@ -100,12 +122,12 @@ pub fn submerged_layer(
     let gamma_b = (1.0 - pores.porosity)
         * (pores.grain_density - sim.scene.case.water_material.density)
         * sim.gravity.norm();
-    let (depth, height) = (water_top - sand_base, sand_top - sand_base);
+    let (depth, height) = (water_top + 0.5 * dx - sand_base, sand_top - sand_base);
     let w = &sim.water;
     let pressure_error = (w.position.iter().zip(&w.pressure))
         .filter(|(x, _)| x.y < water_top - 2.5 * dx)
         .map(|(x, p)| (p - gamma_w * (water_top - x.y)).abs())
-        .fold(0.0, f64::max)
+        .fold(0.0, max_or_nan)
         / (gamma_w * depth);
     let s = &sim.soil;
     let error = |i: usize| {
@@ -117,15 +139,16 @@ pub fn submerged_layer(
         .collect();
     let heave = (0..s.len())
         .map(|i| s.position[i].y - s.initial_position[i].y)
-        .fold(0.0, f64::max);
+        .fold(0.0, max_or_nan);
     Ok(LayerAtRest {
         pressure_error,
-        stress_error_max: below_top.map(error).fold(0.0, f64::max),
+        stress_error_max: below_top.map(error).fold(0.0, max_or_nan),
         stress_error_middle: middle.iter().map(|&i| error(i)).sum::<f64>() / middle.len() as f64,
         heave_dx: heave / dx,
         pressure_rows: row_means(
             (w.position.iter().zip(&w.pressure))
                 .map(|(x, p)| ((water_top - x.y) / depth, p / (gamma_w * depth))),
+            0.0,
             dx / depth,
         ),
         stress_rows: row_means(
@@ -135,6 +158,7 @@ pub fn submerged_layer(
                     -sigma[(1, 1)] / (gamma_b * height),
                 )
             }),
+            0.5 * dx / height,
             dx / height,
         ),
         steps: sim.steps,
@@ -171,17 +195,15 @@ pub fn darcy_column(paths: &Paths, k: f64, t_end: f64) -> Result<Seepage, Valida
     let set = [format!("material.0.hydraulic_conductivity={k}")];
     let mut sim = load(paths, "darcy_column", &set)?;
     let sand = SandExtent::of(&sim);
-    if !run_to(&mut sim, t_end) {
-        return Err(ValidationError::run(
-            "coupling",
-            format!("the Darcy column (k = {k:e} m/s) stopped itself"),
-        ));
-    }
-    Ok(seepage(&sim, &sand, k))
+    let kept = run_to(&mut sim, t_end);
+    Ok(Seepage {
+        kept,
+        ..seepage(&sim, &sand, k)
+    })
 }
 
 /// The downward seepage through a column of `sand` of conductivity `k` over an open base (the
-/// Darcy and sieve columns), as [`Seepage`] describes.
+/// Darcy and sieve columns), as [`Seepage`] describes (`kept` true).
 pub fn seepage(sim: &Simulation, sand: &SandExtent, k: f64) -> Seepage {
     let dx = sim.spacing();
     let length = sand.top - sand.base;
@@ -212,10 +234,13 @@ pub fn seepage(sim: &Simulation, sand: &SandExtent, k: f64) -> Seepage {
     let middle = 0.5 * (y0 + y1);
     let (from, to) = (Vector2::new(x1, middle), Vector2::new(x0, middle));
     let probe = probes::discharge(w, &from, &to, sim.kernel.h) / (x1 - x0);
+    // the water that fell through the open base is left out
     let head_rows = row_means(
         (0..w.len())
             .filter(|&i| w.position[i].x > x0 && w.position[i].x < x1)
+            .filter(|&i| w.position[i].y > sand.base)
             .map(|i| (w.position[i].y, w.pressure[i] / gamma_w + w.position[i].y)),
+        sand.base + 0.5 * dx,
         dx,
     );
     Seepage {
@@ -228,6 +253,7 @@ pub fn seepage(sim: &Simulation, sand: &SandExtent, k: f64) -> Seepage {
         base: sand.base,
         top: sand.top,
         surface,
+        kept: true,
     }
 }
 
@@ -235,8 +261,9 @@ pub fn seepage(sim: &Simulation, sand: &SandExtent, k: f64) -> Seepage {
 pub const DARCY_TOLERANCE: f64 = 0.03;
 /// |q/(k Δh/L) − 1| allowed.
 pub const HEAD_TOLERANCE: f64 = 0.05;
-/// The submerged layer's pore-pressure and mid-layer effective-stress bounds (over γw D, γ' H).
+/// The submerged layer's pore-pressure bound (over γw D).
 pub const PRESSURE_TOLERANCE: f64 = 0.03;
+/// Its effective-stress bound (over γ' H).
 pub const STRESS_TOLERANCE: f64 = 0.05;
 /// The heave it may show (spacings).
 pub const HEAVE_TOLERANCE: f64 = 0.1;
@@ -292,7 +319,7 @@ pub fn seepage_checks(seepage: &Seepage) -> Vec<Check> {
         metric: "discharge over the reference".into(),
         value: format!("{value:.4}"),
         tolerance: format!("±{tolerance}"),
-        pass: Some((value - 1.0).abs() <= tolerance),
+        pass: Some(seepage.kept && (value - 1.0).abs() <= tolerance),
     };
     let ki = k * seepage.gradient;
     vec![
