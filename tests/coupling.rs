@@ -295,11 +295,11 @@ fn the_time_step_is_set_by_the_soil_or_by_the_water() {
 
 /// The skeleton carries its buoyant weight: without the pore pressure's −(1 − n) ∇p on the sand
 /// its effective stress would settle on (1 − n) ρs/((1 − n)(ρs − ρw)) = 1.6 times γ' z (60% off;
-/// derived, not run). Measured and not met (so not asserted): |σ'_v − γ' z| ≤ 0.05 γ' H over the
-/// whole layer below its top three rows (0.061 at k = 1e-3, largest in the second row above the
-/// floor; the same layer dry reads 0.06 against its dry weight after 0.2 s), and the pore
-/// pressure within 0.03 γw D (0.033 at k = 1e-3 after 0.5 s, at the soil face beside the walls;
-/// the held layer's test checks the pore pressure).
+/// derived, not run); with the floor's wall stress extrapolated with the full (1 − n) ρs instead
+/// of the buoyant weight, the largest error below the top three rows was 0.067 γ' H (second row
+/// above the floor) and the middle third's mean 0.036 (measured). Measured and not met (so not
+/// asserted): the pore pressure within 0.03 γw D (0.034 at k = 1e-3 after 0.5 s, at the soil
+/// face beside the walls; the held layer's test checks the pore pressure).
 #[test]
 fn submerged_sand_free_to_move_stays_at_rest_on_its_buoyant_weight() {
     let mut steps = Vec::new();
@@ -317,10 +317,10 @@ fn submerged_sand_free_to_move_stays_at_rest_on_its_buoyant_weight() {
             layer.dt_min
         );
         assert!(layer.kept, "k = {k}: water lost or the run stopped");
-        let sigma_mid = layer.stress_error_middle;
+        let (sigma_mid, sigma_max) = (layer.stress_error_middle, layer.stress_error_max);
         assert!(
-            sigma_mid < 0.05,
-            "k = {k}: effective stress {sigma_mid} γ' H off"
+            sigma_mid < 0.05 && sigma_max < 0.05,
+            "k = {k}: effective stress {sigma_mid} γ' H off (largest {sigma_max})"
         );
         assert!(layer.heave_dx < 0.1, "k = {k}: heave {} dx", layer.heave_dx);
         steps.push(layer.dt_min);
@@ -413,7 +413,9 @@ fn a_phreatic_surface_saturates_the_soil_below_it() {
 /// The same sand with a water table at half its depth (y = 0.1 m; pore water on the lower five
 /// rows, whose top row's centre at y = 0.09 m is the water's free surface, p = 0), at
 /// conductivity `k`, after `t_end`: the larger of the mean |σ'_v − σ'_geo| over the middle
-/// third over the largest σ'_geo and the bottom row's mean σ'_v/σ'_geo − 1 (dry weight (1 − n) ρs g above the surface, buoyant below), the largest
+/// third over the largest σ'_geo and the bottom row's mean error of its total stress σ'_v + u
+/// against the weight above it, over its σ'_geo (σ'_geo: dry weight (1 − n) ρs g above the
+/// surface, buoyant below), the largest
 /// vertical movement (dx), the largest |p − γw d| of the pore water over γw 0.1 m (d below
 /// the top row's centre) and the largest pore pressure the dry sand reads (Pa).
 fn water_table_layer(k: f64, t_end: f64) -> [f64; 4] {
@@ -437,12 +439,19 @@ fn water_table_layer(k: f64, t_end: f64) -> [f64; 4] {
         .sum::<f64>()
         / middle.len() as f64
         / geostatic(0.0);
-    // the bottom row carries the whole skeleton's weight: it sees the buoyancy counted twice
+    // the bottom row carries the whole weight: its total stress σ'_v + u sees the buoyancy
+    // counted twice, and not the pore pressure's drift at low k (σ'_v there takes up what u
+    // loses)
+    let surface = 0.1 - 0.5 * dx;
     let bottom: Vec<usize> = (0..s.len())
         .filter(|&i| s.initial_position[i].y < dx)
         .collect();
     let floor_err = (bottom.iter())
-        .map(|&i| -s.stress[i][(1, 1)] / geostatic(s.initial_position[i].y) - 1.0)
+        .map(|&i| {
+            let y = s.initial_position[i].y;
+            let total = -s.stress[i][(1, 1)] + s.pore_pressure[i];
+            (total - geostatic(y) - GAMMA_W * (surface - y)) / geostatic(y)
+        })
         .sum::<f64>()
         / bottom.len() as f64;
     let sigma_err = sigma_err.max(floor_err.abs());
@@ -451,7 +460,6 @@ fn water_table_layer(k: f64, t_end: f64) -> [f64; 4] {
         .fold(0.0, f64::max)
         / dx;
     let w = &sim.water;
-    let surface = 0.1 - 0.5 * dx;
     let p_err = (w.position.iter().zip(&w.pressure))
         .map(|(x, p)| (p - GAMMA_W * (surface - x.y)).abs())
         .fold(0.0, f64::max)
@@ -477,8 +485,9 @@ fn water_table_layer(k: f64, t_end: f64) -> [f64; 4] {
 /// carried to the dry sand beside the water (it then floats on the water's buoyancy too),
 /// σ'_v at the floor read 10% low; without the cut at the water's edge the dry sand read
 /// −394 Pa. Measured, not met: at k = 1e-6 the pore pressure at the floor drifts below
-/// hydrostatic, 0.09 γw D after 0.2 s (0.007 at k = 1e-3, within the 0.03); the bound
-/// 0.15 there only guards against the collapse (0.9), it is not the target.
+/// hydrostatic, 0.10 γw D after 0.2 s (0.007 at k = 1e-3, within the 0.03), and σ'_v in
+/// the bottom row takes up what it loses (6% above σ'_geo; its total stress is within 2.2%); the
+/// bound 0.15 there only guards against the collapse (0.9), it is not the target.
 #[test]
 fn sand_with_a_water_table_stays_at_rest_on_its_dry_and_buoyant_weights() {
     for (k, p_bound) in [(1e-3, 0.03), (1e-6, 0.15)] {

@@ -17,7 +17,9 @@
 //!   the copy and transmits shear. The normal stress also carries the weight of the soil between
 //!   the two particles, as Adami, Hu & Adams (2012) extrapolate pressure onto walls:
 //!   σ_nn,b = Σ_a [σ_nn,a − ρ_a g·(x_b − x_a)] W_ab / Σ_a W_ab, so that a floor supports a soil
-//!   column with the stress gradient of equilibrium, ∂σ_nn/∂n = −ρ g_n.
+//!   column with the stress gradient of equilibrium, ∂σ_nn/∂n = −ρ g_n. In saturated soil σ is
+//!   the effective stress and ρ_a the buoyant density (1 − n)(ρs − ρw): the rest of the weight
+//!   is the pore pressure's, which the water's walls mirror hydrostatically.
 
 use crate::kernel::{Kernel, ShepardSum};
 use crate::neighbours::NeighbourList;
@@ -99,13 +101,14 @@ pub fn extrapolate_wall_velocity<const D: usize>(
     walls.velocity = velocity;
 }
 
-/// Refreshes every wall particle's stress from the soil within its kernel support.
+/// Refreshes every wall particle's stress from the soil within its kernel support
+/// (`water_density`: the pore water's, for the buoyant weight of saturated soil).
 pub fn extrapolate_wall_stress<const D: usize>(
     walls: &mut WallSet<D>,
     soil: &SoilSet<D>,
     wall_to_soil: &NeighbourList,
     kernel: &Kernel<D>,
-    gravity: &SVector<f64, D>,
+    (gravity, water_density): (&SVector<f64, D>, f64),
 ) {
     let mut stress = std::mem::take(&mut walls.stress);
     let (positions, normals) = (&walls.position, &walls.normal);
@@ -117,7 +120,12 @@ pub fn extrapolate_wall_stress<const D: usize>(
         kernel,
         |b, a| {
             let n = &normals[b];
-            let weight = soil.density[a] * gravity.dot(&(positions[b] - soil.position[a]));
+            let density = if soil.saturated[a] {
+                soil.density[a] * (1.0 - water_density / soil.grain_density[a])
+            } else {
+                soil.density[a]
+            };
+            let weight = density * gravity.dot(&(positions[b] - soil.position[a]));
             let mut sigma = soil.stress[a];
             for p in 0..D {
                 for q in 0..D {

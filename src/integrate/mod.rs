@@ -564,7 +564,7 @@ impl Simulation {
             &self.soil,
             &self.wall_soil,
             &self.kernel,
-            &g,
+            (&g, self.scene.case.water_material.density),
         );
         stage.momentum_sweep(&self.soil, &self.walls, &nb, &g, self.damping);
         let t3 = Instant::now();

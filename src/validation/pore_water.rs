@@ -5,9 +5,9 @@
 //! the discharge q = k i (Darcy 1856), i = −dh/dy with the head h = p/γw + y from its own pore
 //! pressures, and q = k Δh/L from the heads at its ends. γ' is the buoyant unit weight of a
 //! saturated soil of incompressible grains (Terzaghi 1943, §2); the tolerances are those of the
-//! coupling issue's tests. Measured and not met at the time of writing (so the report shows them
+//! coupling issue's tests. Measured and not met at the time of writing (so the report shows it
 //! failing): the free layer's pore pressure (0.034 γw D at k = 1e-3 m/s, at the soil face beside
-//! the walls) and its largest effective-stress error (0.067 γ' H, second row above the floor).
+//! the walls).
 
 use super::{Check, Paths, ValidationError};
 use crate::integrate::Simulation;
