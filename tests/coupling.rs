@@ -414,11 +414,13 @@ fn a_phreatic_surface_saturates_the_soil_below_it() {
 /// rows, whose top row's centre at y = 0.09 m is the water's free surface, p = 0), at
 /// conductivity `k`, after `t_end`: the larger of the mean |σ'_v − σ'_geo| over the middle
 /// third over the largest σ'_geo and the bottom row's mean error of its total stress σ'_v + u
-/// against the weight above it, over its σ'_geo (σ'_geo: dry weight (1 − n) ρs g above the
-/// surface, buoyant below), the largest
+/// against σ'_geo + γw (surface − y), over its σ'_geo (σ'_geo: dry weight (1 − n) ρs g above
+/// the surface, buoyant below; the surface, where the solve puts p = 0, is the top pore row's
+/// centre), the largest
 /// vertical movement (dx), the largest |p − γw d| of the pore water over γw 0.1 m (d below
-/// the top row's centre) and the largest pore pressure the dry sand reads (Pa).
-fn water_table_layer(k: f64, t_end: f64) -> [f64; 4] {
+/// the top row's centre), the largest pore pressure the dry sand reads (Pa) and the bottom row's
+/// mean σ'_v/σ'_geo − 1.
+fn water_table_layer(k: f64, t_end: f64) -> [f64; 5] {
     let set = format!("material.0.hydraulic_conductivity={k}");
     let sets = [
         "water=[{shape=\"phreatic\",surface=[[0.0,0.1],[0.4,0.1]]}]",
@@ -454,6 +456,10 @@ fn water_table_layer(k: f64, t_end: f64) -> [f64; 4] {
         })
         .sum::<f64>()
         / bottom.len() as f64;
+    let floor_effective = (bottom.iter())
+        .map(|&i| -s.stress[i][(1, 1)] / geostatic(s.initial_position[i].y) - 1.0)
+        .sum::<f64>()
+        / bottom.len() as f64;
     let sigma_err = sigma_err.max(floor_err.abs());
     let moved = (0..s.len())
         .map(|i| (s.position[i].y - s.initial_position[i].y).abs())
@@ -471,9 +477,9 @@ fn water_table_layer(k: f64, t_end: f64) -> [f64; 4] {
     println!(
         "water-table layer k = {k} after {t_end} s: |σ'_v − σ'_geo| {sigma_err:.4} of its \
          largest (middle third, mean), moved ≤ {moved:.2e} dx, |p − γw d| ≤ {p_err:.4} γw D, \
-         pore pressure in the dry sand ≤ {dry_soil_p:.1} Pa"
+         pore pressure in the dry sand ≤ {dry_soil_p:.1} Pa, floor row's σ'_v {floor_effective:+.4}"
     );
-    [sigma_err, moved, p_err, dry_soil_p]
+    [sigma_err, moved, p_err, dry_soil_p, floor_effective]
 }
 
 /// Dry sand over saturated sand stays at rest: the skeleton carries its dry weight above the
@@ -491,7 +497,11 @@ fn water_table_layer(k: f64, t_end: f64) -> [f64; 4] {
 #[test]
 fn sand_with_a_water_table_stays_at_rest_on_its_dry_and_buoyant_weights() {
     for (k, p_bound) in [(1e-3, 0.03), (1e-6, 0.15)] {
-        let [sigma_err, moved, p_err, dry_soil_p] = water_table_layer(k, 0.2);
+        let [sigma_err, moved, p_err, dry_soil_p, floor] = water_table_layer(k, 0.2);
+        // where the pore pressure holds, σ'_v at the floor must too
+        if k == 1e-3 {
+            assert!(floor.abs() < 0.05, "k = {k}: σ'_v at the floor {floor} off");
+        }
         assert!(
             sigma_err < 0.05,
             "k = {k}: effective stress {sigma_err} off"
