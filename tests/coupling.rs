@@ -116,6 +116,7 @@ fn held_submerged_layer_keeps_hydrostatic_pore_pressure_whatever_the_conductivit
 fn darcy_discharge_through_held_sand_is_k_times_the_gradient() {
     for k in [1e-2, 1e-3] {
         let c = pore_water::darcy_column(&common::validation_paths(), k, 0.1).unwrap();
+        assert!(c.kept, "k = {k}: the Darcy column stopped itself");
         let (q, i) = (c.discharge, c.gradient);
         println!(
             "Darcy column k = {k}: q = {q:.4e} m/s (probe {:.4e}), k i = {:.4e} (i = {i:.4}), \
