@@ -14,16 +14,6 @@ mod common;
 use geosph::integrate::{Simulation, StepLimit};
 use geosph::validation::pore_water;
 
-/// Runs `sim` to `t_end`; false when the run stopped itself.
-fn run_to(sim: &mut Simulation, t_end: f64) -> bool {
-    while sim.time < t_end - 1e-9 {
-        if sim.step(t_end).is_err() {
-            return false;
-        }
-    }
-    true
-}
-
 const GAMMA_W: f64 = 1000.0 * 9.81;
 
 #[test]
@@ -51,7 +41,7 @@ fn submerged_layer(k: f64) -> (f64, f64, f64, f64, bool) {
     let held = "soil.0.held_until=0.5";
     let mut sim = Simulation::new(common::shipped("submerged_layer", &[&set, held])).unwrap();
     let n0 = sim.water.len();
-    let ran = run_to(&mut sim, 0.5);
+    let ran = sim.advance_to(0.5).is_ok();
     let w = &sim.water;
     let top = w.position.iter().map(|x| x.y).fold(f64::MIN, f64::max);
     let dx = sim.spacing();
@@ -154,7 +144,7 @@ fn seepage_presses_sand_onto_a_sieve_that_the_water_passes() {
         let mut sim = Simulation::new(common::shipped("sieve_column", &[&set])).unwrap();
         let sand = pore_water::SandExtent::of(&sim);
         assert!(
-            run_to(&mut sim, 0.1),
+            sim.advance_to(0.1).is_ok(),
             "k = {k}: the sieve column stopped itself"
         );
         let pore_water::Seepage {
@@ -340,7 +330,7 @@ fn terzaghi_column_takes_the_load_in_its_pore_water_at_the_soils_time_step() {
     for k in [1e-3, 1e-5, 1e-7] {
         let set = format!("material.0.hydraulic_conductivity={k}");
         let mut sim = Simulation::new(common::shipped("terzaghi_consolidation", &[&set])).unwrap();
-        assert!(run_to(&mut sim, 0.02), "k = {k}: the column stopped");
+        assert!(sim.advance_to(0.02).is_ok(), "k = {k}: the column stopped");
         let w = &sim.water;
         let mid: Vec<usize> = (0..w.len())
             .filter(|&i| (w.position[i].y - 0.5).abs() < 0.011)
@@ -401,7 +391,12 @@ fn a_phreatic_surface_saturates_the_soil_below_it() {
     assert_eq!(w.len(), 100, "pore water on the five rows below y = 0.1 m");
     assert!(w.porosity.iter().all(|&n| n == 0.4));
     for i in 0..s.len() {
-        assert_eq!(s.saturated[i], s.position[i].y < 0.1, "{:?}", s.position[i]);
+        assert_eq!(
+            s.saturation[i] == 1.0,
+            s.position[i].y < 0.1,
+            "{:?}",
+            s.position[i]
+        );
     }
     let (dry, buoyant) = (0.6 * 2650.0 * 9.81, 0.6 * 1650.0 * 9.81);
     let geostatic = |y: f64| (0.2 - y.max(0.1)) * dry + (0.1 - y).max(0.0) * buoyant;
@@ -430,7 +425,10 @@ fn water_table_layer(k: f64, t_end: f64) -> [f64; 5] {
     ];
     let mut sim = Simulation::new(common::shipped("submerged_layer", &sets)).unwrap();
     let dx = sim.spacing();
-    assert!(run_to(&mut sim, t_end), "k = {k}: the layer stopped itself");
+    assert!(
+        sim.advance_to(t_end).is_ok(),
+        "k = {k}: the layer stopped itself"
+    );
     let s = &sim.soil;
     let (dry, buoyant) = (0.6 * 2650.0 * 9.81, 0.6 * 1650.0 * 9.81);
     let geostatic = |y: f64| (0.2 - y.max(0.1)) * dry + (0.1 - y).max(0.0) * buoyant;
@@ -514,4 +512,52 @@ fn sand_with_a_water_table_stays_at_rest_on_its_dry_and_buoyant_weights() {
             "k = {k}: dry sand reads {dry_soil_p} Pa"
         );
     }
+}
+
+/// The degree of saturation the coupling gives the soil each step: the sand with a water table
+/// at y = 0.1 m (five pore-water rows, h = 1.2 dx) reads 1 more than a support 2h below the
+/// table, 0 more than 2h above it, and falls in between; the floor's wall stress is then
+/// buoyant under the table (with S_r stuck at its start value a table that fell would leave
+/// it so, which is what this replaces).
+#[test]
+fn the_soil_reads_its_degree_of_saturation_from_the_pore_water_around_it() {
+    let sets = ["water=[{shape=\"phreatic\",surface=[[0.0,0.1],[0.4,0.1]]}]"];
+    let mut sim = Simulation::new(common::shipped("submerged_layer", &sets)).unwrap();
+    assert!(sim.advance_to(0.01).is_ok(), "the layer stopped itself");
+    let (s, support) = (&sim.soil, sim.kernel.support());
+    let (wet, dry, between): (Vec<usize>, Vec<usize>, Vec<usize>) = {
+        let below = |i: &usize| s.position[*i].y < 0.1 - support;
+        let above = |i: &usize| s.position[*i].y > 0.1 + support;
+        let all = 0..s.len();
+        (
+            all.clone().filter(below).collect(),
+            all.clone().filter(above).collect(),
+            all.filter(|i| !below(i) && !above(i)).collect(),
+        )
+    };
+    assert!(!wet.is_empty() && !dry.is_empty() && !between.is_empty());
+    for &i in &wet {
+        assert!(
+            s.saturation[i] > 0.99,
+            "{:?}: S_r {}",
+            s.position[i],
+            s.saturation[i]
+        );
+    }
+    for &i in &dry {
+        assert_eq!(s.saturation[i], 0.0, "{:?}", s.position[i]);
+    }
+    // across the table S_r falls with height, through the values in between
+    let mean_at = |lo: f64, hi: f64| {
+        let rows: Vec<f64> = (between.iter())
+            .filter(|&&i| (lo..hi).contains(&s.position[i].y))
+            .map(|&i| s.saturation[i])
+            .collect();
+        rows.iter().sum::<f64>() / rows.len() as f64
+    };
+    let (low, high) = (mean_at(0.1 - support, 0.1), mean_at(0.1, 0.1 + support));
+    assert!(
+        low > high && low < 1.0 && high > 0.0,
+        "S_r {low} below the table, {high} above"
+    );
 }

@@ -31,9 +31,7 @@ pub struct FluidBench {
 pub fn run(mut sim: Simulation) -> Result<FluidBench, Breakdown> {
     let started = std::time::Instant::now();
     let end = sim.scene.case.time.end;
-    while sim.time < end * (1.0 - 1e-12) {
-        sim.step(end)?;
-    }
+    sim.advance_to(end)?;
     let wall = started.elapsed().as_secs_f64();
     let n = sim.water.len();
     let fluid = sim.fluid_stage.as_ref();

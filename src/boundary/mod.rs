@@ -17,9 +17,11 @@
 //!   the copy and transmits shear. The normal stress also carries the weight of the soil between
 //!   the two particles, as Adami, Hu & Adams (2012) extrapolate pressure onto walls:
 //!   σ_nn,b = Σ_a [σ_nn,a − ρ_a g·(x_b − x_a)] W_ab / Σ_a W_ab, so that a floor supports a soil
-//!   column with the stress gradient of equilibrium, ∂σ_nn/∂n = −ρ g_n. In saturated soil σ is
-//!   the effective stress and ρ_a the buoyant density (1 − n)(ρs − ρw): the rest of the weight
-//!   is the pore pressure's, which the water's walls mirror hydrostatically.
+//!   column with the stress gradient of equilibrium, ∂σ_nn/∂n = −ρ g_n. In wet soil σ is the
+//!   effective stress and ρ_a = (1 − n)(ρs − S_r ρw), S_r the degree of saturation
+//!   ([`SoilSet::saturation`]; the buoyant density when saturated): the rest of the weight is
+//!   the pore pressure's, which the water's walls mirror hydrostatically. Soil that drains
+//!   (S_r → 0) gets its full weight back.
 
 use crate::kernel::{Kernel, ShepardSum};
 use crate::neighbours::NeighbourList;
@@ -102,7 +104,7 @@ pub fn extrapolate_wall_velocity<const D: usize>(
 }
 
 /// Refreshes every wall particle's stress from the soil within its kernel support
-/// (`water_density`: the pore water's, for the buoyant weight of saturated soil).
+/// (`water_density`: the pore water's, for the buoyant weight of wet soil).
 pub fn extrapolate_wall_stress<const D: usize>(
     walls: &mut WallSet<D>,
     soil: &SoilSet<D>,
@@ -120,8 +122,8 @@ pub fn extrapolate_wall_stress<const D: usize>(
         kernel,
         |b, a| {
             let n = &normals[b];
-            let density = if soil.saturated[a] {
-                soil.density[a] * (1.0 - water_density / soil.grain_density[a])
+            let density = if soil.saturation[a] > 0.0 {
+                soil.density[a] * (1.0 - soil.saturation[a] * water_density / soil.grain_density[a])
             } else {
                 soil.density[a]
             };
@@ -144,4 +146,60 @@ pub fn extrapolate_wall_stress<const D: usize>(
         }
     }
     walls.stress = stress;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::KernelKind;
+    use crate::neighbours::CellGrid;
+    use nalgebra::Vector2;
+
+    /// σ_yy of a free-slip floor particle dx below one soil particle at rest with no stress of
+    /// its own, for the soil's degree of saturation `s_r` (n = 0.4, ρs = 2650 kg/m³).
+    fn floor_stress(s_r: f64) -> f64 {
+        let dx = 0.02;
+        let soil = SoilSet::<2> {
+            position: vec![Vector2::new(0.0, 0.5 * dx)],
+            stress: vec![Matrix3::zeros()],
+            density: vec![0.6 * 2650.0],
+            grain_density: vec![2650.0],
+            saturation: vec![s_r],
+            ..Default::default()
+        };
+        let mut walls = WallSet::<2> {
+            position: vec![Vector2::new(0.0, -0.5 * dx)],
+            normal: vec![Vector2::new(0.0, 1.0)],
+            slip: vec![Slip::FreeSlip],
+            stress: vec![Matrix3::zeros()],
+            ..Default::default()
+        };
+        let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);
+        let grid = CellGrid::new(&soil.position, kernel.support());
+        let near = NeighbourList::build(
+            &walls.position,
+            &grid,
+            &soil.position,
+            kernel.support(),
+            false,
+        );
+        let g = Vector2::new(0.0, -9.81);
+        extrapolate_wall_stress(&mut walls, &soil, &near, &kernel, (&g, 1000.0));
+        walls.stress[0][(1, 1)]
+    }
+
+    #[test]
+    fn a_floor_carries_the_weight_wet_soil_puts_on_its_skeleton() {
+        let (dx, g) = (0.02, 9.81);
+        // dry: (1 − n) ρs g dx; saturated: the buoyant (1 − n)(ρs − ρw) g dx; half way between
+        let dry = -0.6 * 2650.0 * g * dx;
+        let buoyant = -0.6 * 1650.0 * g * dx;
+        for (s_r, expected) in [(0.0, dry), (1.0, buoyant), (0.5, 0.5 * (dry + buoyant))] {
+            let sigma = floor_stress(s_r);
+            assert!(
+                (sigma / expected - 1.0).abs() < 1e-12,
+                "S_r {s_r}: {sigma} vs {expected}"
+            );
+        }
+    }
 }

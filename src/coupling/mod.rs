@@ -77,6 +77,8 @@ pub struct Coupling {
     water_of_soil: Vec<Vec<(u32, f64)>>,
     /// The share of each soil particle's soil-filled support that is in water (at most 1).
     wet_share: Vec<f64>,
+    /// The degree of saturation of each soil particle at the last update (0 without pores).
+    saturation: Vec<f64>,
     /// The cell grid of the (fixed) wall particles.
     wall_grid: CellGrid<2>,
     /// Wall-clock seconds spent here.
@@ -129,6 +131,7 @@ impl Coupling {
             skeleton: Skeleton::default(),
             water_of_soil: Vec::new(),
             wet_share: Vec::new(),
+            saturation: Vec::new(),
             wall_grid: CellGrid::new(&walls.position, radius),
             seconds: 0.0,
         })
@@ -187,23 +190,24 @@ impl Coupling {
                 self.water_of_soil[s as usize].push((i as u32, w));
             }
         }
-        self.wet_share = self.wet_shares(soil, walls, &soil_grid);
+        (self.wet_share, self.saturation) = self.wet_shares(soil, walls, &soil_grid);
         self.seconds += t0.elapsed().as_secs_f64();
     }
 
-    /// The share of each soil particle's support filled with porous soil that is in water:
-    /// (C_w + C_b)/(C_s + C_b), at most 1, with C_w = Σ_i W_si over the water, C_s = Σ_s' W_ss'
-    /// over the porous soil (itself included) and C_b = Σ_b W_sb over the walls and the soil
-    /// without pores (a boundary, counted on both sides); every particle stands for one
-    /// lattice cell, pore water as much as free water. 1 inside saturated soil, beside walls,
-    /// at a face to open air or free water; below 1 where part of the support is dry soil (at
-    /// a water table).
+    /// The share of each soil particle's support filled with porous soil that is in water,
+    /// (C_w + C_b)/(C_s + C_b), and its degree of saturation C_w/C_s, each at most 1, with
+    /// C_w = Σ_i W_si over the water, C_s = Σ_s' W_ss' over the porous soil (itself included)
+    /// and C_b = Σ_b W_sb over the walls and the soil without pores (a boundary, counted on
+    /// both sides); every particle stands for one lattice cell, pore water as much as free
+    /// water. Both are 1 inside saturated soil; the wet share is 1 also beside walls and at a
+    /// face to open air or free water, below 1 where part of the support is dry soil (at a
+    /// water table); the saturation is 0 in soil with no water around (it left, or never came).
     fn wet_shares(
         &self,
         soil: &SoilSet<2>,
         walls: &WallSet<2>,
         soil_grid: &CellGrid<2>,
-    ) -> Vec<f64> {
+    ) -> (Vec<f64>, Vec<f64>) {
         let radius = self.kernel.support();
         (0..soil.len())
             .into_par_iter()
@@ -223,9 +227,14 @@ impl Coupling {
                     .for_each_within(&walls.position, x, radius, |b| {
                         in_walls += self.kernel.w((x - walls.position[b]).norm());
                     });
-                ((in_water + in_walls) / (in_soil + in_walls)).min(1.0)
+                let wet_share = ((in_water + in_walls) / (in_soil + in_walls)).min(1.0);
+                let saturation = match self.pores[soil.material[s] as usize] {
+                    Some(_) => (in_water / in_soil).min(1.0),
+                    None => 0.0,
+                };
+                (wet_share, saturation)
             })
-            .collect()
+            .unzip()
     }
 
     /// What the soil gives a water particle at `x` with soil neighbours `near_soil` and wall
@@ -293,8 +302,9 @@ impl Coupling {
     /// hydrostatic field reads exactly also beside a floor), and its excess pore pressure
     /// p − ρw max(0, g·x − g·x_level) over the still water level. At the water's edge (less
     /// than half its support in water: soil above a water table) the pore pressure is not below
-    /// 0 and the excess is 0; soil with no water around reads 0 for both.
-    pub fn pore_pressure_of_soil(&self, soil: &mut SoilSet<2>, water: &FluidSet<2>) {
+    /// 0 and the excess is 0; soil with no water around reads 0 for both. Its degree of
+    /// saturation is the last update's ([`Coupling::wet_shares`]).
+    pub fn pore_water_of_soil(&self, soil: &mut SoilSet<2>, water: &FluidSet<2>) {
         let beyond =
             |i: usize| water.pressure[i] - self.rho_w * self.gravity.dot(&water.position[i]);
         for (s, near) in self.water_of_soil.iter().enumerate() {
@@ -304,6 +314,7 @@ impl Coupling {
             let (sum, weight) = (near.iter()).fold((0.0, 0.0), |(a, b), &(i, w)| {
                 (a + beyond(i as usize) * w, b + w)
             });
+            soil.saturation[s] = self.saturation[s];
             let potential = self.gravity.dot(&soil.position[s]);
             let hydrostatic = self.rho_w * (potential - self.level_potential).max(0.0);
             // at the water's edge (less than half the support in water: soil above a water
@@ -364,7 +375,7 @@ pub fn no_slip_side_wall_beside_moving_saturated_soil(
     end: f64,
 ) -> Option<Vector2<f64>> {
     let moving: Vec<Vector2<f64>> = (0..soil.len())
-        .filter(|&s| soil.saturated[s] && soil.held_until[s] < end)
+        .filter(|&s| soil.saturation[s] > 0.0 && soil.held_until[s] < end)
         .map(|s| soil.position[s])
         .collect();
     if moving.is_empty() {

@@ -76,11 +76,7 @@ pub(super) fn apply_geostatic(sim: &mut Simulation) -> Result<(), CaseError> {
         column.sort_by(|&a, &b| soil.position[b].y.total_cmp(&soil.position[a].y));
         let mut sigma_v = 0.0;
         for &i in column.iter() {
-            let lift = if soil.saturated[i] {
-                buoyancy[soil.material[i] as usize]
-            } else {
-                0.0
-            };
+            let lift = soil.saturation[i] * buoyancy[soil.material[i] as usize];
             let half = 0.5 * g * (soil.density[i] - lift) * dx;
             sigma_v -= half;
             let mat = &stage.materials[soil.material[i] as usize];

@@ -458,6 +458,14 @@ impl Simulation {
         }
     }
 
+    /// Steps until `t_end`, the last step shortened to land on it ([`Simulation::step`]).
+    pub fn advance_to(&mut self, t_end: f64) -> Result<(), Breakdown> {
+        while self.time < t_end - 1e-12 {
+            self.step(t_end)?;
+        }
+        Ok(())
+    }
+
     /// Advances the state by one stable time step (never past `t_stop`); returns dt.
     ///
     /// The steps land on `t_stop` without a sliver: when less than two stable steps remain,
@@ -532,7 +540,7 @@ impl Simulation {
             })?;
         if let Some(coupling) = self.coupling.as_mut() {
             coupling.correct_soil(&mut self.soil, &self.water, self.time);
-            coupling.pore_pressure_of_soil(&mut self.soil, &self.water);
+            coupling.pore_water_of_soil(&mut self.soil, &self.water);
         }
         Ok(())
     }

@@ -94,5 +94,6 @@ pub fn soil_scalar(soil: &SoilSet<2>, field: SoilField, i: usize) -> f64 {
             rho_s if rho_s > 0.0 => 1.0 - soil.density[i] / rho_s,
             _ => 0.0,
         },
+        SoilField::Saturation => soil.saturation[i],
     }
 }

@@ -26,8 +26,10 @@ pub struct SoilSet<const D: usize> {
     pub material: Vec<u16>,
     /// Held in place (velocity zero, position fixed) until this time (s).
     pub held_until: Vec<f64>,
-    /// Whether pore water was laid on the particle's cell (saturated porous soil).
-    pub saturated: Vec<bool>,
+    /// Degree of saturation S_r of the pores around the particle: 1 where pore water was laid
+    /// on its cell at the start, 0 else; then set by the coupling each water step (the water's
+    /// kernel sum over the porous soil's, at most 1).
+    pub saturation: Vec<f64>,
     /// The pore water's pressure at the particle (Pa; kernel mean over the water around it, set
     /// by the coupling each step; 0 in dry soil).
     pub pore_pressure: Vec<f64>,
@@ -225,7 +227,7 @@ pub fn build_soil(scene: &Scene) -> (SoilSet<2>, Claimed) {
                     .insert((i, j), (p.porosity, soil.position.len()));
             }
             soil.held_until.push(body.held_until());
-            soil.saturated.push(false);
+            soil.saturation.push(0.0);
             soil.pore_pressure.push(0.0);
             soil.excess_pore_pressure.push(0.0);
             soil.grain_density
@@ -271,7 +273,7 @@ pub fn build_water(scene: &Scene, taken: &mut Claimed, soil: &mut SoilSet<2>) ->
         for (i, j) in cells {
             let porosity = match taken.porous.get(&(i, j)).copied() {
                 Some((n, s)) if wet.insert((i, j)) => {
-                    soil.saturated[s] = true;
+                    soil.saturation[s] = 1.0;
                     n
                 }
                 Some(_) => continue,

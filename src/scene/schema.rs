@@ -675,11 +675,13 @@ pub enum SoilField {
     TotalStressZz,
     /// 1 − ρ/ρs of porous soil (ρ the skeleton's density, ρs its grains'); 0 without pores.
     Porosity,
+    /// Degree of saturation S_r of the pores (0–1; 0 without pores), see `SoilSet::saturation`.
+    Saturation,
 }
 
 impl SoilField {
     /// Every soil field, in the order written to a frame.
-    pub const ALL: [SoilField; 17] = [
+    pub const ALL: [SoilField; 18] = [
         SoilField::StressXx,
         SoilField::StressYy,
         SoilField::StressXy,
@@ -697,6 +699,7 @@ impl SoilField {
         SoilField::TotalStressXy,
         SoilField::TotalStressZz,
         SoilField::Porosity,
+        SoilField::Saturation,
     ];
 
     /// The field's name in case files, frames and probe headers.
@@ -719,6 +722,7 @@ impl SoilField {
             SoilField::TotalStressXy => "total_stress_xy",
             SoilField::TotalStressZz => "total_stress_zz",
             SoilField::Porosity => "porosity",
+            SoilField::Saturation => "saturation",
         }
     }
 

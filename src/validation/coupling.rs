@@ -185,10 +185,8 @@ fn consolidate(
     };
     for tv in samples {
         let t = column.time_of(tv);
-        while sim.time < t - 1e-12 {
-            sim.step(t)
-                .map_err(|b| run_error(format!("the column stopped at T_v = {tv}: {b}")))?;
-        }
+        sim.advance_to(t)
+            .map_err(|b| run_error(format!("the column stopped at T_v = {tv}: {b}")))?;
         if tv_avg.contains(&tv) {
             out.u_avg
                 .push((tv, degree_of_consolidation(&sim, &top_row, &column)));
@@ -508,10 +506,8 @@ fn undrained(
     overrides.push(format!("material.0.hydraulic_conductivity={UNDRAINED_K}"));
     let started = std::time::Instant::now();
     let (mut sim, column, top_row) = load_column(paths, &overrides)?;
-    while sim.time < UNDRAINED_TIME - 1e-12 {
-        sim.step(UNDRAINED_TIME)
-            .map_err(|b| run_error(format!("the undrained column stopped: {b}")))?;
-    }
+    sim.advance_to(UNDRAINED_TIME)
+        .map_err(|b| run_error(format!("the undrained column stopped: {b}")))?;
     let dx = sim.spacing();
     let profile = isochrone(&sim, &column);
     let mid = (profile.iter())

@@ -68,16 +68,6 @@ pub(super) fn load(
     Simulation::new(scene).map_err(|e| run_error(e.to_string()))
 }
 
-/// Steps `sim` to `t_end`; false when it stopped itself.
-fn run_to(sim: &mut Simulation, t_end: f64) -> bool {
-    while sim.time < t_end - 1e-12 {
-        if sim.step(t_end).is_err() {
-            return false;
-        }
-    }
-    true
-}
-
 /// The larger of `a` and `b`, NaN when either is (so a non-finite field fails its check).
 fn max_or_nan(a: f64, b: f64) -> f64 {
     if a.is_nan() || b.is_nan() {
@@ -117,7 +107,7 @@ pub fn submerged_layer(
     let water_top = highest(&sim.water.position);
     let sand_top = highest(&sim.soil.position) + 0.5 * dx;
     let sand_base = (sim.soil.position.iter().map(|x| x.y)).fold(f64::MAX, f64::min) - 0.5 * dx;
-    let ran = run_to(&mut sim, t_end);
+    let ran = sim.advance_to(t_end).is_ok();
     let gamma_w = sim.scene.case.water_material.density * sim.gravity.norm();
     let gamma_b = (1.0 - pores.porosity)
         * (pores.grain_density - sim.scene.case.water_material.density)
@@ -195,7 +185,7 @@ pub fn darcy_column(paths: &Paths, k: f64, t_end: f64) -> Result<Seepage, Valida
     let set = [format!("material.0.hydraulic_conductivity={k}")];
     let mut sim = load(paths, "darcy_column", &set)?;
     let sand = SandExtent::of(&sim);
-    let kept = run_to(&mut sim, t_end);
+    let kept = sim.advance_to(t_end).is_ok();
     Ok(Seepage {
         kept,
         ..seepage(&sim, &sand, k)
