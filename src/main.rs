@@ -35,6 +35,21 @@ enum Command {
         /// No progress output.
         #[arg(long)]
         quiet: bool,
+        /// Write a checkpoint to OUT/checkpoint/ at the first step end past every multiple of
+        /// this simulated time (s), from which `geosph resume OUT` continues the run.
+        #[arg(long, value_name = "SECONDS")]
+        checkpoint_every: Option<f64>,
+    },
+    /// Continue a run from the checkpoint in its output folder (`run --checkpoint-every`):
+    /// frames, probes and summary come out as the uninterrupted run's.
+    Resume {
+        dir: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
     },
     /// Factor of safety of a slope case; prints JSON.
     Fos {
@@ -86,7 +101,41 @@ enum FosMethod {
 }
 
 const EXIT_BAD_INPUT: u8 = 2;
+
 const EXIT_RUN_STOPPED: u8 = 3;
+
+/// Reports how a run (or a resumed one) ended, and its exit code.
+fn report_run(result: Result<geosph::run::RunOutcome, RunError>, out_dir: &Path) -> ExitCode {
+    match result {
+        Ok(outcome) => {
+            let s = &outcome.summary;
+            eprintln!(
+                "{}: {} after {} steps, t = {:.4} s, {:.1} s wall; summary in {}",
+                s.case,
+                s.exit_reason,
+                s.steps,
+                s.sim_time_s,
+                s.wall_time_s,
+                out_dir.join("summary.json").display()
+            );
+            match outcome.breakdown {
+                Some(b) => {
+                    eprintln!("error: the run stopped itself: {b}");
+                    ExitCode::from(EXIT_RUN_STOPPED)
+                }
+                None => ExitCode::SUCCESS,
+            }
+        }
+        Err(e @ (RunError::Case(_) | RunError::Checkpoint(_))) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+        Err(RunError::Output(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
 
 fn set_threads(threads: Option<usize>) {
     if let Some(n) = threads {
@@ -198,46 +247,34 @@ fn main() -> ExitCode {
             threads,
             set,
             quiet,
+            checkpoint_every,
         } => {
             set_threads(threads);
             let scene = match load_scene(&case, &set) {
                 Ok(s) => s,
                 Err(code) => return code,
             };
+            if let Some(every) = checkpoint_every.filter(|&e| !(e > 0.0 && e.is_finite())) {
+                eprintln!(
+                    "error: --checkpoint-every must be a positive number of seconds, not {every}"
+                );
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
             let opts = RunOptions {
                 out_dir: out.unwrap_or_else(|| default_out(&case)),
                 quiet,
                 frames: true,
+                checkpoint_every,
             };
-            match run(scene, &opts) {
-                Ok(outcome) => {
-                    let s = &outcome.summary;
-                    eprintln!(
-                        "{}: {} after {} steps, t = {:.4} s, {:.1} s wall; summary in {}",
-                        s.case,
-                        s.exit_reason,
-                        s.steps,
-                        s.sim_time_s,
-                        s.wall_time_s,
-                        opts.out_dir.join("summary.json").display()
-                    );
-                    match outcome.breakdown {
-                        Some(b) => {
-                            eprintln!("error: the run stopped itself: {b}");
-                            ExitCode::from(EXIT_RUN_STOPPED)
-                        }
-                        None => ExitCode::SUCCESS,
-                    }
-                }
-                Err(RunError::Case(e)) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(EXIT_BAD_INPUT)
-                }
-                Err(RunError::Output(e)) => {
-                    eprintln!("error: {e}");
-                    ExitCode::FAILURE
-                }
-            }
+            report_run(run(scene, &opts), &opts.out_dir)
+        }
+        Command::Resume {
+            dir,
+            threads,
+            quiet,
+        } => {
+            set_threads(threads);
+            report_run(geosph::run::resume(&dir, quiet), &dir)
         }
         Command::Fos {
             case,

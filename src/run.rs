@@ -1,5 +1,6 @@
 //! Running a case: the time loop with frames, probes, progress and `summary.json`.
 
+use crate::checkpoint;
 use crate::integrate::{Breakdown, RampReport, Simulation, StageTimers, StepLimit};
 use crate::output::probes::ProbeWriters;
 use crate::output::progress::Progress;
@@ -16,6 +17,9 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Write VTU frames and the PVD series (off for benchmarks).
     pub frames: bool,
+    /// Write a checkpoint to `out_dir/checkpoint/` at the first step end past every multiple
+    /// of this simulated time (s); `None`: never.
+    pub checkpoint_every: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -130,6 +134,9 @@ pub enum RunError {
     /// Output failed (the summary was still attempted).
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// A checkpoint that cannot be resumed from: nothing was written.
+    #[error(transparent)]
+    Checkpoint(#[from] checkpoint::CheckpointError),
 }
 
 fn summarise(
@@ -255,6 +262,19 @@ pub fn run(scene: Scene, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     run_with(scene, opts, |_| {})
 }
 
+/// Where the time loop stands: the next frame, probe sample and checkpoint times.
+struct Clock {
+    next_frame: f64,
+    next_probe: f64,
+    next_checkpoint: f64,
+}
+
+/// What the time loop writes to.
+struct Outputs {
+    frames: Frames,
+    probes: Result<ProbeWriters, OutputError>,
+}
+
 /// As `run`, calling `on_output` with the state at every output time (t = 0 included), whether
 /// or not VTU frames are written.
 pub fn run_with(
@@ -265,6 +285,11 @@ pub fn run_with(
     let started = Instant::now();
     let mut sim = Simulation::new(scene)?;
     let dir = &opts.out_dir;
+    // a checkpoint left by an earlier run into this folder is not this run's
+    let stale = checkpoint_path(dir);
+    if stale.exists() {
+        std::fs::remove_file(&stale).map_err(OutputError::io(&stale))?;
+    }
     let folder = if opts.frames {
         dir.join("frames")
     } else {
@@ -272,7 +297,7 @@ pub fn run_with(
     };
     std::fs::create_dir_all(&folder).map_err(OutputError::io(&folder))?;
     let name = sim.scene.name.clone();
-    let mut progress = Progress::new(&name, opts.quiet);
+    let progress = Progress::new(&name, opts.quiet);
     progress.println(&format!(
         "{name}: {} soil, {} water, {} wall particles; output in {}",
         sim.soil.len(),
@@ -281,7 +306,6 @@ pub fn run_with(
         dir.display()
     ));
     let mut breakdown = None;
-    let mut io_error = None;
     let mut ramp_progress = Progress::new(&format!("{name} (gravity ramp)"), opts.quiet);
     let mut ramp_steps = 0;
     if let Err(b) = sim.settle_under_gravity(|t, end| {
@@ -291,71 +315,301 @@ pub fn run_with(
         breakdown = Some(b);
     }
     ramp_progress.finish();
-    let case = sim.scene.case.clone();
-    let end = case.time.end;
-    let probe_dt = case
-        .time
-        .probe_interval
-        .unwrap_or(case.time.output_interval / 10.0);
-    let mut frames = Frames {
-        dir: dir.clone(),
-        series: Series::new(dir.join(format!("{name}.pvd"))),
-        count: 0,
+    let case = &sim.scene.case;
+    let outputs = Outputs {
+        frames: Frames {
+            dir: dir.clone(),
+            series: Series::new(dir.join(format!("{name}.pvd"))),
+            count: 0,
+        },
+        probes: ProbeWriters::create(&dir.join("probes"), &case.probe, |set| case.front_set(set)),
     };
-    let mut probes =
-        ProbeWriters::create(&dir.join("probes"), &case.probe, |set| case.front_set(set));
-    let dx = sim.spacing();
-    if breakdown.is_none() {
-        let mut next_frame = 0.0;
-        let mut next_probe = 0.0;
-        let max_steps = case.time.max_steps.unwrap_or(u64::MAX);
-        loop {
-            let t_out = Instant::now();
-            if sim.time >= next_frame - 1e-12 * end {
-                // the probe lines so far reach the disk with each frame
-                let flushed = probes.as_mut().map_or(Ok(()), |p| p.flush());
-                let written = if opts.frames {
-                    frames.write(&sim)
-                } else {
-                    Ok(())
-                };
-                if let Err(e) = flushed.and(written) {
-                    io_error = Some(e);
-                    break;
+    let clock = Clock {
+        next_frame: 0.0,
+        next_probe: 0.0,
+        next_checkpoint: opts.checkpoint_every.unwrap_or(f64::INFINITY),
+    };
+    let looped = TimeLoop {
+        sim,
+        opts,
+        outputs,
+        progress,
+    };
+    looped.run(clock, breakdown, started, &mut on_output)
+}
+
+/// Continues the run whose output folder `dir` holds a checkpoint
+/// ([`checkpoint::Writer`]): reloads its case (refused if the file changed since), restores
+/// the state, cuts the probe files back to the checkpoint and runs to the end time.
+pub fn resume(dir: &Path, quiet: bool) -> Result<RunOutcome, RunError> {
+    let started = Instant::now();
+    let mut r = checkpoint::Reader::open(&checkpoint_path(dir))?;
+    let case_path = PathBuf::from(r.text("case_path")?);
+    let overrides: Vec<String> = (r.text("overrides")?.lines()).map(String::from).collect();
+    let scene = Scene::load(&case_path, &overrides)?;
+    if r.u64("case_fingerprint")? != case_fingerprint(&scene) {
+        return Err(RunError::Checkpoint(checkpoint::CheckpointError::Invalid(
+            format!(
+                "the case {} (with its overrides) changed since the checkpoint was written",
+                case_path.display()
+            ),
+        )));
+    }
+    r.f64("checkpoint_time")?;
+    let every = r.f64("checkpoint_every")?;
+    let frames = r.u64("frames")? != 0;
+    let mut sim = Simulation::new(scene)?;
+    sim.read_state(&mut r)?;
+    let clock = r.f64s("run.clock")?;
+    let [next_frame, next_probe, next_checkpoint] = clock[..] else {
+        return Err(checkpoint::CheckpointError::Invalid("bad run clock".into()).into());
+    };
+    let count = r.u64("run.frames")? as usize;
+    let entries = read_series(&mut r)?;
+    let lengths = r.u64s("run.probe_lengths")?;
+    r.finish()?;
+    let name = sim.scene.name.clone();
+    let case = &sim.scene.case;
+    if lengths.len() != case.probe.len() {
+        return Err(checkpoint::CheckpointError::mismatch("probe files").into());
+    }
+    let outputs = Outputs {
+        frames: Frames {
+            dir: dir.to_path_buf(),
+            series: Series::with_entries(dir.join(format!("{name}.pvd")), entries),
+            count,
+        },
+        probes: ProbeWriters::reopen(
+            &dir.join("probes"),
+            &case.probe,
+            |set| case.front_set(set),
+            &lengths,
+        ),
+    };
+    let opts = RunOptions {
+        out_dir: dir.to_path_buf(),
+        quiet,
+        frames,
+        checkpoint_every: Some(every),
+    };
+    let progress = Progress::new(&name, quiet);
+    progress.println(&format!(
+        "{name}: resumed at t = {:.4} s, step {}",
+        sim.time, sim.steps
+    ));
+    let looped = TimeLoop {
+        sim,
+        opts: &opts,
+        outputs,
+        progress,
+    };
+    let clock = Clock {
+        next_frame,
+        next_probe,
+        next_checkpoint,
+    };
+    looped.run(clock, None, started, &mut |_| {})
+}
+
+/// Test hook: a run exits (code 9, writing nothing more) right after this step, as if killed.
+pub const ABORT_AT_STEP: &str = "GEOSPH_TEST_ABORT_AT_STEP";
+
+/// The simulated time of the checkpoint in `dir`.
+pub fn checkpoint_time(dir: &Path) -> Result<f64, checkpoint::CheckpointError> {
+    let mut r = checkpoint::Reader::open(&checkpoint_path(dir))?;
+    r.text("case_path")?;
+    r.text("overrides")?;
+    r.u64("case_fingerprint")?;
+    r.f64("checkpoint_time")
+}
+
+/// The checkpoint of the run writing to `dir`.
+pub fn checkpoint_path(dir: &Path) -> PathBuf {
+    dir.join("checkpoint").join("state.bin")
+}
+
+/// A fingerprint of the case as loaded (file and overrides, resolved).
+fn case_fingerprint(scene: &Scene) -> u64 {
+    let text = serde_json::to_string(&scene.case).expect("a case file serialises");
+    checkpoint::fingerprint(text.as_bytes())
+}
+
+fn read_series(
+    r: &mut checkpoint::Reader,
+) -> Result<Vec<(f64, usize, String, String)>, checkpoint::CheckpointError> {
+    let times = r.f64s("run.series_times")?;
+    let parts = r.u64s("run.series_parts")?;
+    let names = r.text("run.series_names")?;
+    let files = r.text("run.series_files")?;
+    let entries: Vec<_> = (times
+        .iter()
+        .zip(&parts)
+        .zip(names.lines().zip(files.lines())))
+    .map(|((&t, &p), (n, f))| (t, p as usize, n.to_string(), f.to_string()))
+    .collect();
+    if entries.len() != times.len() {
+        return Err(checkpoint::CheckpointError::Invalid(
+            "bad frame series".into(),
+        ));
+    }
+    Ok(entries)
+}
+
+/// The time loop and what it writes to.
+struct TimeLoop<'a> {
+    sim: Simulation,
+    opts: &'a RunOptions,
+    outputs: Outputs,
+    progress: Progress,
+}
+
+impl TimeLoop<'_> {
+    /// Writes the checkpoint: the case, the simulation's state and the loop's.
+    fn write_checkpoint(&mut self, clock: &Clock, every: f64) -> Result<(), OutputError> {
+        let (sim, out) = (&self.sim, &mut self.outputs);
+        let mut w = checkpoint::Writer::default();
+        // absolute, so that `resume` works from any folder
+        let case_path = std::fs::canonicalize(&sim.scene.path).unwrap_or(sim.scene.path.clone());
+        w.text("case_path", &case_path.to_string_lossy());
+        w.text("overrides", &sim.scene.overrides.join("\n"));
+        w.u64("case_fingerprint", case_fingerprint(&sim.scene));
+        w.f64("checkpoint_time", sim.time);
+        w.f64("checkpoint_every", every);
+        w.u64("frames", u64::from(self.opts.frames));
+        sim.write_state(&mut w);
+        w.f64s(
+            "run.clock",
+            &[clock.next_frame, clock.next_probe, clock.next_checkpoint],
+        );
+        w.u64("run.frames", out.frames.count as u64);
+        let entries = out.frames.series.entries();
+        w.f64s(
+            "run.series_times",
+            &entries.iter().map(|e| e.0).collect::<Vec<_>>(),
+        );
+        w.u64s(
+            "run.series_parts",
+            &entries.iter().map(|e| e.1 as u64).collect::<Vec<_>>(),
+        );
+        let column = |f: fn(&(f64, usize, String, String)) -> &str| {
+            entries.iter().map(f).collect::<Vec<_>>().join("\n")
+        };
+        w.text("run.series_names", &column(|e| &e.2));
+        w.text("run.series_files", &column(|e| &e.3));
+        // probe files that failed to open end the run with that error: no checkpoint then
+        let Ok(probes) = out.probes.as_mut() else {
+            return Ok(());
+        };
+        probes.flush()?;
+        let lengths = probes.lengths()?;
+        w.u64s("run.probe_lengths", &lengths);
+        let path = checkpoint_path(&self.opts.out_dir);
+        let folder = path.parent().expect("a file in a folder");
+        std::fs::create_dir_all(folder).map_err(OutputError::io(folder))?;
+        let bytes = w.into_bytes();
+        crate::output::write_atomically(&path, |tmp| {
+            std::fs::write(tmp, &bytes).map_err(OutputError::io(&path))
+        })
+    }
+
+    /// Runs from `clock` to the end time (or the first breakdown), then writes the summary.
+    fn run(
+        mut self,
+        mut clock: Clock,
+        mut breakdown: Option<Breakdown>,
+        started: Instant,
+        on_output: &mut dyn FnMut(&Simulation),
+    ) -> Result<RunOutcome, RunError> {
+        let mut io_error = None;
+        let case = self.sim.scene.case.clone();
+        let end = case.time.end;
+        let probe_dt = case
+            .time
+            .probe_interval
+            .unwrap_or(case.time.output_interval / 10.0);
+        let dx = self.sim.spacing();
+        let every = self.opts.checkpoint_every.unwrap_or(f64::INFINITY);
+        let abort_at = std::env::var(ABORT_AT_STEP)
+            .ok()
+            .and_then(|s| s.parse::<u64>().ok());
+        if breakdown.is_none() {
+            let max_steps = case.time.max_steps.unwrap_or(u64::MAX);
+            loop {
+                let sim = &self.sim;
+                let t_out = Instant::now();
+                if sim.time >= clock.next_frame - 1e-12 * end {
+                    // the probe lines so far reach the disk with each frame
+                    let probes = &mut self.outputs.probes;
+                    let flushed = probes.as_mut().map_or(Ok(()), |p| p.flush());
+                    let written = if self.opts.frames {
+                        self.outputs.frames.write(sim)
+                    } else {
+                        Ok(())
+                    };
+                    if let Err(e) = flushed.and(written) {
+                        io_error = Some(e);
+                        break;
+                    }
+                    on_output(sim);
+                    clock.next_frame += case.time.output_interval;
                 }
-                on_output(&sim);
-                next_frame += case.time.output_interval;
-            }
-            if sim.time >= next_probe - 1e-12 * end {
-                if let Ok(p) = probes.as_mut() {
-                    if let Err(e) = p.sample(sim.time, &sim.soil, &sim.water, &sim.kernel, dx) {
+                if sim.time >= clock.next_probe - 1e-12 * end {
+                    if let Ok(p) = self.outputs.probes.as_mut() {
+                        if let Err(e) = p.sample(sim.time, &sim.soil, &sim.water, &sim.kernel, dx) {
+                            io_error = Some(e);
+                            break;
+                        }
+                    }
+                    // probes sample at the first step end at or after each probe time (the CSV
+                    // carries the actual time); they do not shorten steps as frames do, which on
+                    // the 1 m × 2 m dam break cost a third more steps
+                    while clock.next_probe <= sim.time + 1e-12 * end {
+                        clock.next_probe += probe_dt;
+                    }
+                }
+                let done = sim.time >= end * (1.0 - 1e-12) || sim.steps >= max_steps;
+                if !done && sim.time >= clock.next_checkpoint - 1e-12 * end {
+                    // at the first step end past each interval: steps are never shortened for it
+                    while clock.next_checkpoint <= self.sim.time + 1e-12 * end {
+                        clock.next_checkpoint += every;
+                    }
+                    if let Err(e) = self.write_checkpoint(&clock, every) {
                         io_error = Some(e);
                         break;
                     }
                 }
-                // probes sample at the first step end at or after each probe time (the CSV
-                // carries the actual time); they do not shorten steps as frames do, which on
-                // the 1 m × 2 m dam break cost a third more steps
-                while next_probe <= sim.time + 1e-12 * end {
-                    next_probe += probe_dt;
+                self.sim.timers.output += t_out.elapsed().as_secs_f64();
+                if done {
+                    break;
+                }
+                let stop = clock.next_frame.min(end);
+                if let Err(b) = self.sim.step(stop) {
+                    breakdown = Some(b);
+                    break;
+                }
+                self.progress.update(self.sim.time, end, self.sim.steps);
+                if abort_at == Some(self.sim.steps) {
+                    std::process::exit(9);
                 }
             }
-            sim.timers.output += t_out.elapsed().as_secs_f64();
-            if sim.time >= end * (1.0 - 1e-12) || sim.steps >= max_steps {
-                break;
-            }
-            let stop = next_frame.min(end);
-            if let Err(b) = sim.step(stop) {
-                breakdown = Some(b);
-                break;
-            }
-            progress.update(sim.time, end, sim.steps);
         }
+        self.progress.finish();
+        if let Err(e) = self.outputs.probes.and_then(|mut p| p.flush()) {
+            io_error.get_or_insert(e);
+        }
+        finish(self.sim, &self.opts.out_dir, breakdown, io_error, started)
     }
-    progress.finish();
-    if let Err(e) = probes.and_then(|mut p| p.flush()) {
-        io_error.get_or_insert(e);
-    }
+}
+
+/// The summary of a run that ended (with its breakdown or output error, if any).
+fn finish(
+    sim: Simulation,
+    dir: &Path,
+    breakdown: Option<Breakdown>,
+    mut io_error: Option<OutputError>,
+    started: Instant,
+) -> Result<RunOutcome, RunError> {
+    let end = sim.scene.case.time.end;
     let wall = started.elapsed().as_secs_f64();
     let (finished, reason, message) = match (&breakdown, &io_error) {
         (Some(b), _) => (false, b.exit_reason().to_string(), b.to_string()),

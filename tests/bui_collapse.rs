@@ -25,6 +25,7 @@ fn coarse_collapse_runs_out_near_the_experiment() {
             out_dir: dir.clone(),
             quiet: true,
             frames: false,
+            checkpoint_every: None,
         },
     )
     .unwrap();

@@ -7,7 +7,7 @@ use std::path::Path;
 
 /// Layers bottom to top, as `src/lib.rs` states them.
 const LAYERS: &[&[&str]] = &[
-    &["kernel", "linsolve", "scene"],
+    &["kernel", "linsolve", "scene", "checkpoint"],
     &["particles", "neighbours"],
     &["boundary"],
     &["soil", "fluid"],

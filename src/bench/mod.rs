@@ -77,6 +77,7 @@ pub fn time_case(
                     out_dir,
                     quiet: true,
                     frames: true,
+                    checkpoint_every: None,
                 },
             )
         })

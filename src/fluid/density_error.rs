@@ -51,6 +51,20 @@ fn bin_top(b: usize) -> f64 {
 }
 
 impl DensityErrorStats {
+    /// The histogram's counts (for a checkpoint).
+    pub fn histogram(&self) -> &[u64] {
+        &self.histogram
+    }
+
+    /// Restores the counts [`Self::histogram`] gave; false if their number does not fit.
+    pub fn set_histogram(&mut self, counts: Vec<u64>) -> bool {
+        let fits = counts.len() == self.histogram.len();
+        if fits {
+            self.histogram = counts;
+        }
+        fits
+    }
+
     /// Records one step: `errors` are the interior particles' |ρ/ρ0 − 1|; `density_only` the
     /// number put on the surface by the density criterion alone, out of `particles`.
     pub fn record(

@@ -80,6 +80,7 @@ pub mod free_surface;
 pub mod lind2012_shifting;
 pub mod seepage;
 pub mod shao_lo2003_ppe;
+mod state;
 pub mod walls;
 
 use crate::boundary;

@@ -7,6 +7,7 @@
 //! While the soil settles under a gravity ramp the water waits.
 
 mod initial_stress;
+mod state;
 
 pub use initial_stress::RampReport;
 
@@ -427,34 +428,24 @@ impl Simulation {
             return;
         }
         self.positions_at_search.clone_from(&self.soil.position);
+        self.build_neighbour_lists();
+    }
+
+    /// The neighbour lists at the positions of the last search (`positions_at_search`).
+    fn build_neighbour_lists(&mut self) {
+        let at = &self.positions_at_search;
         let radius = self.kernel.support() + NEIGHBOUR_SKIN * self.kernel.h;
-        let soil_grid = CellGrid::new(&self.soil.position, radius);
-        self.soil_soil = NeighbourList::build(
-            &self.soil.position,
-            &soil_grid,
-            &self.soil.position,
-            radius,
-            true,
-        );
+        let soil_grid = CellGrid::new(at, radius);
+        self.soil_soil = NeighbourList::build(at, &soil_grid, at, radius, true);
         if self.walls.is_empty() {
             // a scene without walls: every soil particle has none
             self.soil_wall = NeighbourList::none(self.soil.len());
         } else {
             let wall_grid = CellGrid::new(&self.walls.position, radius);
-            self.soil_wall = NeighbourList::build(
-                &self.soil.position,
-                &wall_grid,
-                &self.walls.position,
-                radius,
-                false,
-            );
-            self.wall_soil = NeighbourList::build(
-                &self.walls.position,
-                &soil_grid,
-                &self.soil.position,
-                radius,
-                false,
-            );
+            self.soil_wall =
+                NeighbourList::build(at, &wall_grid, &self.walls.position, radius, false);
+            self.wall_soil =
+                NeighbourList::build(&self.walls.position, &soil_grid, at, radius, false);
         }
     }
 

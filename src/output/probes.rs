@@ -7,7 +7,7 @@ use crate::particles::{FluidSet, SoilSet};
 use crate::scene::{ProbeSet, ProbeSpec, SoilField};
 use nalgebra::Vector2;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 /// The furthest extent of a particle set along `direction`: the furthest particle centre with at
@@ -127,6 +127,33 @@ impl ProbeWriters {
         specs: &[ProbeSpec],
         front_set: impl Fn(Option<ProbeSet>) -> ProbeSet,
     ) -> Result<Self, OutputError> {
+        Self::open(dir, specs, front_set, None)
+    }
+
+    /// The files of a run resumed from a checkpoint, cut back to the `lengths` they had then
+    /// ([`Self::lengths`], one per probe) and appended to.
+    pub fn reopen(
+        dir: &Path,
+        specs: &[ProbeSpec],
+        front_set: impl Fn(Option<ProbeSet>) -> ProbeSet,
+        lengths: &[u64],
+    ) -> Result<Self, OutputError> {
+        Self::open(dir, specs, front_set, Some(lengths))
+    }
+
+    /// Every probe file's length in bytes (after [`Self::flush`]).
+    pub fn lengths(&self) -> Result<Vec<u64>, OutputError> {
+        (self.probes.iter())
+            .map(|(_, path, w)| Ok(w.get_ref().metadata().map_err(OutputError::io(path))?.len()))
+            .collect()
+    }
+
+    fn open(
+        dir: &Path,
+        specs: &[ProbeSpec],
+        front_set: impl Fn(Option<ProbeSet>) -> ProbeSet,
+        resume_at: Option<&[u64]>,
+    ) -> Result<Self, OutputError> {
         let sets = specs
             .iter()
             .map(|s| match s {
@@ -142,17 +169,31 @@ impl ProbeWriters {
         }
         std::fs::create_dir_all(dir).map_err(OutputError::io(dir))?;
         let mut probes = Vec::new();
-        for spec in specs {
+        for (k, spec) in specs.iter().enumerate() {
             let path = dir.join(format!("{}.csv", spec.name()));
-            let mut w = BufWriter::new(File::create(&path).map_err(OutputError::io(&path))?);
-            let column = match spec {
-                ProbeSpec::Front { .. } => "x",
-                ProbeSpec::FieldAt { field, .. } => field.name(),
-                ProbeSpec::PointPressure { .. } => "p",
-                ProbeSpec::Discharge { .. } => "q",
-                ProbeSpec::ColumnHeight { .. } => "h",
-            };
-            writeln!(w, "t,{column}").map_err(OutputError::io(&path))?;
+            let file = match resume_at {
+                None => File::create(&path),
+                Some(lengths) => std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&path)
+                    .and_then(|mut f| {
+                        f.set_len(lengths[k])?;
+                        f.seek(std::io::SeekFrom::End(0))?;
+                        Ok(f)
+                    }),
+            }
+            .map_err(OutputError::io(&path))?;
+            let mut w = BufWriter::new(file);
+            if resume_at.is_none() {
+                let column = match spec {
+                    ProbeSpec::Front { .. } => "x",
+                    ProbeSpec::FieldAt { field, .. } => field.name(),
+                    ProbeSpec::PointPressure { .. } => "p",
+                    ProbeSpec::Discharge { .. } => "q",
+                    ProbeSpec::ColumnHeight { .. } => "h",
+                };
+                writeln!(w, "t,{column}").map_err(OutputError::io(&path))?;
+            }
             probes.push((spec.clone(), path, w));
         }
         Ok(ProbeWriters { probes, sets })

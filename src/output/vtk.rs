@@ -172,6 +172,16 @@ impl Series {
         }
     }
 
+    /// The series' entries (time, part, set name, file), in order.
+    pub fn entries(&self) -> &[(f64, usize, String, String)] {
+        &self.entries
+    }
+
+    /// A series that already holds `entries` (a run resumed from a checkpoint).
+    pub fn with_entries(path: PathBuf, entries: Vec<(f64, usize, String, String)>) -> Self {
+        Series { path, entries }
+    }
+
     /// Adds `file` (relative to the PVD's folder) for particle set `name` (part `part`) at `time`.
     pub fn add(&mut self, time: f64, part: usize, name: &str, file: &str) {
         self.entries

@@ -19,6 +19,8 @@ pub struct Scene {
     /// The case file's path and stem (used to name outputs).
     pub path: PathBuf,
     pub name: String,
+    /// The `--set` overrides applied to the file (a checkpoint reloads the case with them).
+    pub overrides: Vec<String>,
     pub case: CaseFile,
 }
 
@@ -34,6 +36,7 @@ impl Scene {
         let scene = Scene {
             path: path.to_path_buf(),
             name,
+            overrides: overrides.to_vec(),
             case,
         };
         validate::check(&scene).map_err(|(key, reason)| CaseError::Invalid {

@@ -66,6 +66,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
             out_dir: paths.scratch("bui2008_collapse"),
             quiet: false,
             frames: false,
+            checkpoint_every: None,
         },
         |sim| snaps.push(Snapshot::of(sim)),
     )

@@ -126,6 +126,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
                     out_dir: paths.scratch(&format!("{}_{start}", slope.case)),
                     quiet: false,
                     frames: false,
+                    checkpoint_every: None,
                 },
                 |sim| {
                     if start == "stress_free"
