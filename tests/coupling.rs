@@ -516,9 +516,9 @@ fn sand_with_a_water_table_stays_at_rest_on_its_dry_and_buoyant_weights() {
 
 /// The degree of saturation the coupling gives the soil each step: the sand with a water table
 /// at y = 0.1 m (five pore-water rows, h = 1.2 dx) reads 1 more than a support 2h below the
-/// table, 0 more than 2h above it, and falls in between; the floor's wall stress is then
-/// buoyant under the table (with S_r stuck at its start value a table that fell would leave
-/// it so, which is what this replaces).
+/// table, 0 more than 2h above it, and falls in between (with S_r stuck at its start value it
+/// would not); dry sand under a pond reads 0 also in its top rows, whose support holds the
+/// pond's free water (counting all the water there read 0.28 after one step).
 #[test]
 fn the_soil_reads_its_degree_of_saturation_from_the_pore_water_around_it() {
     let sets = ["water=[{shape=\"phreatic\",surface=[[0.0,0.1],[0.4,0.1]]}]"];
@@ -559,5 +559,24 @@ fn the_soil_reads_its_degree_of_saturation_from_the_pore_water_around_it() {
     assert!(
         low > high && low < 1.0 && high > 0.0,
         "S_r {low} below the table, {high} above"
+    );
+}
+
+#[test]
+fn dry_sand_under_a_pond_is_not_saturated_by_the_water_beyond_its_face() {
+    let sets = ["water=[{shape=\"rectangle\",min=[0.0,0.2],max=[0.4,0.4]}]"];
+    let mut sim = Simulation::new(common::shipped("submerged_layer", &sets)).unwrap();
+    assert!(sim.soil.saturation.iter().all(|&s| s == 0.0));
+    sim.step(f64::INFINITY).unwrap();
+    let top = (sim.soil.position.iter())
+        .map(|x| x.y)
+        .fold(f64::MIN, f64::max);
+    let wettest = (0..sim.soil.len())
+        .filter(|&i| sim.soil.position[i].y > top - 0.5 * sim.spacing())
+        .map(|i| sim.soil.saturation[i])
+        .fold(0.0, f64::max);
+    assert_eq!(
+        wettest, 0.0,
+        "the top row under the pond reads S_r {wettest}"
     );
 }

@@ -33,6 +33,11 @@
 //! which would otherwise float on the water's buoyancy too). So the soil feels the pore pressure −(1 − n) ∇p (its
 //! buoyancy) and the drag, implicitly, while its own momentum carries the effective stress σ'
 //! alone.
+//!
+//! After the projection each soil particle also gets its pore pressure (the kernel mean of the
+//! water's) and its degree of saturation S_r (the pore water's kernel sum over the porous
+//! soil's, [`Coupling::wet_shares`]), which sets the weight a floor's wall stress carries
+//! ([`crate::boundary`]).
 
 use crate::fluid::seepage::Skeleton;
 use crate::kernel::Kernel;
@@ -195,13 +200,15 @@ impl Coupling {
     }
 
     /// The share of each soil particle's support filled with porous soil that is in water,
-    /// (C_w + C_b)/(C_s + C_b), and its degree of saturation C_w/C_s, each at most 1, with
-    /// C_w = Σ_i W_si over the water, C_s = Σ_s' W_ss' over the porous soil (itself included)
-    /// and C_b = Σ_b W_sb over the walls and the soil without pores (a boundary, counted on
-    /// both sides); every particle stands for one lattice cell, pore water as much as free
-    /// water. Both are 1 inside saturated soil; the wet share is 1 also beside walls and at a
-    /// face to open air or free water, below 1 where part of the support is dry soil (at a
-    /// water table); the saturation is 0 in soil with no water around (it left, or never came).
+    /// (C_w + C_b)/(C_s + C_b), and its degree of saturation C_p/C_s, each at most 1, with
+    /// C_w = Σ_i W_si over the water, C_p the same over the pore water alone
+    /// ([`Skeleton::in_soil`]: free water beyond a face does not wet the soil's pores),
+    /// C_s = Σ_s' W_ss' over the porous soil (itself included) and C_b = Σ_b W_sb over the
+    /// walls and the soil without pores (a boundary, counted on both sides); every particle
+    /// stands for one lattice cell, pore water as much as free water. Both are 1 inside
+    /// saturated soil; the wet share is 1 also beside walls and at a face to open air or free
+    /// water, below 1 where part of the support is dry soil (at a water table); the saturation
+    /// is 0 in soil with no pore water around (it drained, or never came).
     fn wet_shares(
         &self,
         soil: &SoilSet<2>,
@@ -213,7 +220,11 @@ impl Coupling {
             .into_par_iter()
             .map(|s| {
                 let x = &soil.position[s];
-                let in_water: f64 = (self.water_of_soil[s].iter()).map(|&(_, w)| w).sum();
+                let near = self.water_of_soil[s].iter();
+                let in_water: f64 = near.clone().map(|&(_, w)| w).sum();
+                let in_pores: f64 = (near.filter(|&&(i, _)| self.skeleton.in_soil[i as usize]))
+                    .map(|&(_, w)| w)
+                    .sum();
                 // soil without pores counts as a boundary, like the walls
                 let (mut in_soil, mut in_walls) = (0.0, 0.0);
                 soil_grid.for_each_within(&soil.position, x, radius, |o| {
@@ -229,7 +240,7 @@ impl Coupling {
                     });
                 let wet_share = ((in_water + in_walls) / (in_soil + in_walls)).min(1.0);
                 let saturation = match self.pores[soil.material[s] as usize] {
-                    Some(_) => (in_water / in_soil).min(1.0),
+                    Some(_) => (in_pores / in_soil).min(1.0),
                     None => 0.0,
                 };
                 (wet_share, saturation)
