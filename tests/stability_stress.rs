@@ -209,8 +209,10 @@ fn a_non_finite_stress_is_named_where_it_appeared() {
 
 /// A soil particle far faster than sound stops the run, named; `cfl` past 0.4 is taken only
 /// with `time.allow_unstable_cfl`, and a run forced to cfl = 8 (20 times the bound) is stopped
-/// (exit 3). (The soil's step is set by the acceleration bound as much as by the wave speed:
-/// the Griffiths & Lane slope at 0.5 m runs 2 s at cfl = 4 without harm, measured.)
+/// (exit 3). (Measured on the Griffiths & Lane slope at 0.5 m over 2 s: at rest, 0.5 mm, up to
+/// cfl = 1.5; at cfl = 2 and 4 it blows up, 4.4 and 18.8 m of displacement, yet ends with exit
+/// 0: the breakdown checks miss an instability that throws particles about inside the domain
+/// slower than their speed bound; cfl 3, 4.5, 6 and 8 are caught as `particles_lost`.)
 #[test]
 fn a_particle_faster_than_sound_is_named() {
     let scene = common::shipped("griffiths_lane_1999_ex1", &["numerics.spacing=0.5"]);
