@@ -61,7 +61,7 @@ fn last_probe_time(dir: &Path) -> f64 {
     last.split(',').next().unwrap().parse().unwrap()
 }
 
-fn run_args<'a>(case: &'a str, out: &'a Path, sets: &'a [&'a str], every: &'a str) -> Command {
+fn run_args(case: &str, out: &Path, sets: &[&str], every: &str) -> Command {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_geosph"));
     cmd.args(["run", case, "--quiet", "--checkpoint-every", every, "--out"])
         .arg(out);
