@@ -103,6 +103,10 @@ pub struct Summary {
     pub kinetic_energy_final: f64,
     pub max_displacement_m: f64,
     pub max_plastic_strain: f64,
+    /// The dry soil's largest energy gain beyond the work of gravity and loads over the run,
+    /// as a share of M g L + its initial energy (`integrate::EnergyBudget`; absent with water): near or below 0 in
+    /// a sound run, and a run stops above `integrate::MAX_ENERGY_GAIN`.
+    pub energy_gain_max: Option<f64>,
     pub initial_state: Option<RampReport>,
     /// Where a run that stopped itself broke down (`None` otherwise).
     pub breakdown: Option<BreakdownReport>,
@@ -209,6 +213,7 @@ fn summarise(
         kinetic_energy_final: sim.kinetic_energy() + sim.water_kinetic_energy(),
         max_displacement_m: sim.max_displacement(),
         max_plastic_strain: sim.soil.plastic_strain.iter().copied().fold(0.0, f64::max),
+        energy_gain_max: sim.energy.map(|e| e.largest_gain),
         initial_state: sim.ramp,
         breakdown: None,
         threads: rayon::current_num_threads(),

@@ -12,7 +12,7 @@ use geosph::validation::calibration::Calibration;
 fn calibration_table_matches_the_code() {
     let table = Calibration::read(&common::validation_paths()).unwrap();
     let defaults = FluidNumerics::default();
-    let code: [(&str, f64); 9] = [
+    let code: [(&str, f64); 10] = [
         ("scan_band_top", free_surface::SCAN_BAND_TOP),
         (
             "free_surface_density_ratio",
@@ -37,6 +37,7 @@ fn calibration_table_matches_the_code() {
         ),
         ("blend_weight", defaults.blend_weight),
         ("contact_layer", geosph::fluid::walls::CONTACT_LAYER),
+        ("max_energy_gain", geosph::integrate::MAX_ENERGY_GAIN),
     ];
     for (name, value) in code {
         assert_eq!(table.value(name).unwrap(), value, "{name}");

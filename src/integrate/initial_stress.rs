@@ -233,5 +233,6 @@ impl Simulation {
             .iter_mut()
             .for_each(|v| *v = nalgebra::Vector2::zeros());
         soil.plastic_strain.iter_mut().for_each(|e| *e = 0.0);
+        self.start_energy_budget();
     }
 }

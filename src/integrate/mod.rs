@@ -6,9 +6,11 @@
 //! the soil's velocity; then x ← x + v dt, ρ ← ρ + dρ/dt dt for the soil (symplectic Euler).
 //! While the soil settles under a gravity ramp the water waits.
 
+mod energy;
 mod initial_stress;
 mod state;
 
+pub use energy::{EnergyBudget, MAX_ENERGY_GAIN};
 pub use initial_stress::RampReport;
 
 use crate::boundary;
@@ -49,7 +51,8 @@ pub struct Culprit {
     /// Where a soil particle started (`None` for water).
     pub initial_position: Option<[f64; 2]>,
     /// "position", "velocity", "stress" or "pressure" (not finite), "speed" (above the bound),
-    /// or "outside the domain" (through a wall).
+    /// "outside the domain" (through a wall), or "fastest" (the fastest particle, named when
+    /// the energy balance broke).
     pub field: &'static str,
 }
 
@@ -89,6 +92,14 @@ pub enum Breakdown {
         count: usize,
         culprit: Culprit,
     },
+    /// The dry soil gained more than [`MAX_ENERGY_GAIN`] of its energy scale beyond the work of
+    /// gravity and loads ([`EnergyBudget`]): a blow-up; the culprit is the fastest particle.
+    EnergyCreated {
+        step: u64,
+        time: f64,
+        gain: f64,
+        culprit: Culprit,
+    },
     /// More than [`MAX_ESCAPED_FRACTION`] of the water was thrown out of the domain: a blow-up,
     /// not spray.
     SprayBurst { step: u64, time: f64, count: u64 },
@@ -106,6 +117,7 @@ impl Breakdown {
             Breakdown::NotFinite { .. } => "nan",
             Breakdown::TooFast { .. } => "too_fast",
             Breakdown::ParticlesLost { .. } => "particles_lost",
+            Breakdown::EnergyCreated { .. } => "energy_created",
             Breakdown::SprayBurst { .. } => "spray_burst",
             Breakdown::PressureSolve { .. } => "pressure_solve",
         }
@@ -117,6 +129,7 @@ impl Breakdown {
             Breakdown::NotFinite { step, time, .. }
             | Breakdown::TooFast { step, time, .. }
             | Breakdown::ParticlesLost { step, time, .. }
+            | Breakdown::EnergyCreated { step, time, .. }
             | Breakdown::SprayBurst { step, time, .. }
             | Breakdown::PressureSolve { step, time, .. } => (*step, *time),
         }
@@ -126,9 +139,9 @@ impl Breakdown {
     pub fn culprit(&self) -> Option<&Culprit> {
         match self {
             Breakdown::NotFinite { culprit, .. } => culprit.as_ref(),
-            Breakdown::TooFast { culprit, .. } | Breakdown::ParticlesLost { culprit, .. } => {
-                Some(culprit)
-            }
+            Breakdown::TooFast { culprit, .. }
+            | Breakdown::ParticlesLost { culprit, .. }
+            | Breakdown::EnergyCreated { culprit, .. } => Some(culprit),
             Breakdown::SprayBurst { .. } | Breakdown::PressureSolve { .. } => None,
         }
     }
@@ -171,6 +184,17 @@ impl std::fmt::Display for Breakdown {
             } => write!(
                 f,
                 "step {step}, t = {time:.6e} s: {count} particles left the domain, the first \
+                 {culprit}"
+            ),
+            Breakdown::EnergyCreated {
+                step,
+                time,
+                gain,
+                culprit,
+            } => write!(
+                f,
+                "step {step}, t = {time:.6e} s: the soil gained {gain:.3e} (M g L + its initial energy) beyond \
+                 the work of gravity and loads (the bound is {MAX_ENERGY_GAIN}); the fastest is \
                  {culprit}"
             ),
             Breakdown::SprayBurst { step, time, count } => write!(
@@ -231,6 +255,8 @@ pub struct Simulation {
     pub water_escape_speed_max: f64,
     /// Acceleration from the surface loads of each soil particle (empty without loads).
     load_acceleration: Vec<Vector2<f64>>,
+    /// The dry soil's energy balance (`None` with water, whose exchanges it does not count).
+    pub energy: Option<EnergyBudget>,
 }
 
 /// What sets a step's stable time step.
@@ -362,9 +388,11 @@ impl Simulation {
             water_escaped: 0,
             water_escape_speed_max: 0.0,
             load_acceleration: Vec::new(),
+            energy: None,
         };
         sim.load_acceleration = surface_loads(&sim.scene, &sim.soil);
         initial_stress::apply_geostatic(&mut sim)?;
+        sim.start_energy_budget();
         Ok(sim)
     }
 
@@ -501,7 +529,7 @@ impl Simulation {
             }
         }
         self.dt_max = self.dt_max.max(dt);
-        let check = self.check_state();
+        let check = self.check_state().and_then(|_| self.check_energy());
         self.timers.integrate += t0.elapsed().as_secs_f64();
         check.map(|_| dt)
     }
@@ -588,16 +616,24 @@ impl Simulation {
         self.timers.integrate += (t4 - t3).as_secs_f64();
     }
 
-    /// The second half of the soil's leapfrog update: x ← x + v dt, ρ ← ρ + dρ/dt dt.
+    /// The second half of the soil's leapfrog update: x ← x + v dt, ρ ← ρ + dρ/dt dt (and the
+    /// work of gravity, loads and the artificial stress over the step, for the energy balance).
     fn soil_positions(&mut self, dt: f64) {
         let t0 = Instant::now();
         let stage = self.soil_stage.as_ref().expect("soil present");
+        let g = self.gravity * self.gravity_scale;
         let soil = &mut self.soil;
         for i in 0..soil.len() {
             if soil.held_until[i] > self.time {
                 continue;
             }
-            soil.position[i] += soil.velocity[i] * dt;
+            let step = soil.velocity[i] * dt;
+            if let Some(budget) = self.energy.as_mut() {
+                let load = self.load_acceleration.get(i).copied().unwrap_or_default();
+                let sources = g + load + stage.artificial_stress_acceleration[i];
+                budget.add_work(soil.mass[i], &sources, &step);
+            }
+            soil.position[i] += step;
             soil.density[i] += stage.density_rate[i] * dt;
         }
         self.timers.integrate += t0.elapsed().as_secs_f64();
@@ -742,6 +778,51 @@ impl Simulation {
             });
         }
         Ok(())
+    }
+
+    /// Starts the dry soil's energy balance from the present state (none with water); done when
+    /// the run starts, and to be done again after setting the state by hand.
+    pub fn start_energy_budget(&mut self) {
+        self.energy = match (&self.soil_stage, &self.fluid_stage) {
+            (Some(stage), None) => Some(EnergyBudget::new(
+                &self.soil,
+                &stage.materials,
+                &self.gravity,
+            )),
+            _ => None,
+        };
+    }
+
+    /// Stops the run when the dry soil has created energy ([`EnergyBudget`]).
+    fn check_energy(&mut self) -> Result<(), Breakdown> {
+        let (Some(budget), Some(stage)) = (self.energy.as_mut(), &self.soil_stage) else {
+            return Ok(());
+        };
+        let gain = budget.gain(&self.soil, &stage.materials);
+        budget.largest_gain = budget.largest_gain.max(gain);
+        if gain <= MAX_ENERGY_GAIN {
+            return Ok(());
+        }
+        let s = &self.soil;
+        let fastest = (0..s.len())
+            .max_by(|&a, &b| s.velocity[a].norm().total_cmp(&s.velocity[b].norm()))
+            .expect("soil present");
+        let culprit = self
+            .first_bad(|i| (i == fastest).then_some("fastest"), |_| None)
+            .expect("soil present");
+        Err(Breakdown::EnergyCreated {
+            step: self.steps,
+            time: self.time,
+            gain,
+            culprit,
+        })
+    }
+
+    /// The dry soil's energy gain now, as a share of its scale ([`EnergyBudget::gain`]; `None`
+    /// with water).
+    pub fn energy_gain(&self) -> Option<f64> {
+        let stage = self.soil_stage.as_ref()?;
+        Some(self.energy?.gain(&self.soil, &stage.materials))
     }
 
     /// Total kinetic energy of the soil (J per metre of thickness).

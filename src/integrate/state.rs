@@ -5,7 +5,7 @@
 //! from the case, and what each step recomputes from the particles (neighbour lists, the
 //! coupling's skeleton) is not stored. Wall-clock timers are not stored either.
 
-use super::{RampReport, Simulation, StepLimit};
+use super::{EnergyBudget, RampReport, Simulation, StepLimit};
 use crate::checkpoint::{CheckpointError, Reader, Writer};
 use crate::particles::{FluidSet, SoilSet};
 
@@ -182,6 +182,12 @@ impl Simulation {
             "ramp",
             &self.ramp.iter().flat_map(ramp_numbers).collect::<Vec<_>>(),
         );
+        w.f64s(
+            "energy",
+            &(self.energy.iter())
+                .flat_map(|e| [e.start, e.external_work, e.scale, e.largest_gain])
+                .collect::<Vec<_>>(),
+        );
         w.u64("water_escaped", self.water_escaped);
         w.f64("water_escape_speed_max", self.water_escape_speed_max);
         // refreshed only by steps that move the soil: kept from the last one
@@ -220,6 +226,16 @@ impl Simulation {
             return Err(CheckpointError::mismatch("neighbour search"));
         }
         self.ramp = ramp_from(&r.f64s("ramp")?)?;
+        self.energy = match (r.f64s("energy")?.as_slice(), self.energy) {
+            (&[start, external_work, scale, largest_gain], Some(_)) => Some(EnergyBudget {
+                start,
+                external_work,
+                scale,
+                largest_gain,
+            }),
+            ([], None) => None,
+            _ => return Err(CheckpointError::mismatch("energy balance")),
+        };
         self.water_escaped = r.u64("water_escaped")?;
         self.water_escape_speed_max = r.f64("water_escape_speed_max")?;
         let (stress, velocity) = (r.matrices("walls.stress")?, r.vectors("walls.velocity")?);

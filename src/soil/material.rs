@@ -1,6 +1,7 @@
 //! Soil material constants derived from a case's material entry.
 
 use crate::scene::{MaterialSpec, YieldMatch};
+use nalgebra::Matrix3;
 
 /// Drucker–Prager constants: yield f = α_φ I1 + √J2 − k_c, plastic potential g = α_ψ I1 + √J2.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -110,5 +111,13 @@ impl MaterialModel {
     /// Shear-wave speed √(G/ρ).
     pub fn shear_wave_speed(&self) -> f64 {
         (self.shear_modulus / self.density).sqrt()
+    }
+
+    /// Elastic strain energy per unit volume of a stress σ (tension positive, 3×3 with σ_zz):
+    /// w = p²/(2K) + s:s/(4G), p = tr σ/3, s = σ − p I (isotropic linear elasticity).
+    pub fn strain_energy_density(&self, stress: &Matrix3<f64>) -> f64 {
+        let p = stress.trace() / 3.0;
+        let s = stress - Matrix3::identity() * p;
+        p * p / (2.0 * self.bulk_modulus) + s.norm_squared() / (4.0 * self.shear_modulus)
     }
 }

@@ -100,6 +100,9 @@ pub struct SoilStage<const D: usize> {
     pub velocity_gradient: Vec<Matrix3<f64>>,
     pub density_rate: Vec<f64>,
     pub acceleration: Vec<SVector<f64, D>>,
+    /// The artificial stress's share of `acceleration` (a numerical force with no stored
+    /// energy: the energy balance counts its work as a source).
+    pub artificial_stress_acceleration: Vec<SVector<f64, D>>,
     /// P-wave speed of each material (the sound speed of the artificial viscosity).
     sound_speed: Vec<f64>,
     artificial_stress: Vec<SMatrix<f64, D, D>>,
@@ -126,6 +129,7 @@ impl<const D: usize> SoilStage<D> {
             velocity_gradient: vec![Matrix3::zeros(); n_soil],
             density_rate: vec![0.0; n_soil],
             acceleration: vec![SVector::zeros(); n_soil],
+            artificial_stress_acceleration: vec![SVector::zeros(); n_soil],
             artificial_stress: vec![SMatrix::zeros(); n_soil],
             specific_stress: vec![SMatrix::zeros(); n_soil],
             volume: vec![0.0; n_soil],
@@ -241,12 +245,13 @@ impl<const D: usize> SoilStage<D> {
         let wall_r = &self.wall_artificial_stress;
         self.acceleration
             .par_iter_mut()
+            .zip(self.artificial_stress_acceleration.par_iter_mut())
             .enumerate()
-            .for_each(|(i, acc)| {
+            .for_each(|(i, (acc, acc_r))| {
                 let (xi, vi, rho_i) = (&soil.position[i], &soil.velocity[i], soil.density[i]);
                 let sigma_i = specific[i];
                 let c_i = sound[soil.material[i] as usize];
-                let mut a = SVector::<f64, D>::zeros();
+                let (mut a, mut a_r) = (SVector::<f64, D>::zeros(), SVector::<f64, D>::zeros());
                 for &j in nb.soil.of(i) {
                     let j = j as usize;
                     let x_ij = xi - soil.position[j];
@@ -260,10 +265,10 @@ impl<const D: usize> SoilStage<D> {
                         c_bar,
                         0.5 * (rho_i + rho_j),
                     );
-                    let t =
-                        sigma_i + specific[j] + num.pair_artificial_stress(art_r[i] + art_r[j], r)
-                            - SMatrix::<f64, D, D>::identity() * pi_ij;
-                    a += t * grad * soil.mass[j];
+                    let t = sigma_i + specific[j] - SMatrix::<f64, D, D>::identity() * pi_ij;
+                    let r_ij = num.pair_artificial_stress(art_r[i] + art_r[j], r) * grad;
+                    a += (t * grad + r_ij) * soil.mass[j];
+                    a_r += r_ij * soil.mass[j];
                 }
                 let mass_b = rho_i * num.spacing.powi(D as i32);
                 for &b in nb.walls.of(i) {
@@ -273,13 +278,16 @@ impl<const D: usize> SoilStage<D> {
                     let grad = num.kernel.grad(&x_ib, r);
                     let v_ib = boundary::relative_velocity(walls, b, xi, vi, num.spacing);
                     let pi_ib = viscosity(&v_ib, &x_ib, c_i, rho_i);
-                    let t = sigma_i
-                        + in_plane::<D>(&walls.stress[b]) / (rho_i * rho_i)
-                        + num.pair_artificial_stress(art_r[i] + wall_r[b] / (rho_i * rho_i), r)
+                    let t = sigma_i + in_plane::<D>(&walls.stress[b]) / (rho_i * rho_i)
                         - SMatrix::<f64, D, D>::identity() * pi_ib;
-                    a += t * grad * mass_b;
+                    let r_ib = num
+                        .pair_artificial_stress(art_r[i] + wall_r[b] / (rho_i * rho_i), r)
+                        * grad;
+                    a += (t * grad + r_ib) * mass_b;
+                    a_r += r_ib * mass_b;
                 }
                 *acc = a + g - vi * damping;
+                *acc_r = a_r;
             });
     }
 }

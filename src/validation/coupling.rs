@@ -7,6 +7,7 @@
 //! water carries the load, the column barely settles); and the time step at conductivities 100
 //! and 10 000 times smaller (reported: no limit of the step depends on k).
 
+use super::figures::line;
 use super::{pore_water, Check, Paths, Section, ValidationError};
 use crate::integrate::Simulation;
 use crate::output::plot::{Series, SeriesStyle};
@@ -397,16 +398,6 @@ fn at_rest_figures(
          window's sides (circles) against the head falling linearly through the held sand from \
          the ponded water's surface to the open base (line).",
     )
-}
-
-/// A line series.
-fn line(label: &str, points: Vec<(f64, f64)>, colour: (u8, u8, u8)) -> Series {
-    Series {
-        label: label.into(),
-        points,
-        colour,
-        style: SeriesStyle::Line,
-    }
 }
 
 /// A series of circles.

@@ -1,7 +1,9 @@
 //! Figures of a soil state: a field over the particles, and the final shape over the initial one.
 
 use crate::integrate::Simulation;
-use crate::output::plot::{self, ParticleField, PlotError, Polyline, ShapeLayer};
+use crate::output::plot::{
+    self, ParticleField, PlotError, Polyline, Series, SeriesStyle, ShapeLayer,
+};
 use crate::output::soil_scalar;
 use crate::scene::SoilField;
 use std::path::Path;
@@ -127,4 +129,14 @@ pub fn final_over_initial(
 /// Wall particle positions as plot background.
 pub fn wall_points(sim: &Simulation) -> Vec<(f64, f64)> {
     sim.walls.position.iter().map(|p| (p.x, p.y)).collect()
+}
+
+/// A line series of a chart.
+pub fn line(label: &str, points: Vec<(f64, f64)>, colour: plot::Rgb) -> Series {
+    Series {
+        label: label.into(),
+        points,
+        colour,
+        style: SeriesStyle::Line,
+    }
 }

@@ -12,6 +12,7 @@ pub mod pore_water;
 pub mod references;
 pub mod slope_stability;
 pub mod slopes;
+pub mod stability_stress;
 pub mod stamp;
 pub mod water;
 
@@ -99,12 +100,13 @@ impl Paths {
 }
 
 /// The validation cases by name.
-pub const NAMES: [&str; 5] = [
+pub const NAMES: [&str; 6] = [
     "bui2008_collapse",
     "thesis_slopes",
     "slope_stability",
     "dam_break",
     "coupling",
+    "stability",
 ];
 
 /// Runs the named validations (`all` for every one), writing each section as soon as it is done
@@ -128,6 +130,7 @@ pub fn run(names: &[String], quick: bool, paths: &Paths) -> Result<PathBuf, Vali
             "thesis_slopes" => slopes::validate(quick, paths),
             "slope_stability" => slope_stability::validate(quick, paths),
             "coupling" => coupling::validate(quick, paths),
+            "stability" => stability_stress::validate(quick, paths),
             _ => dam_break::validate(quick, paths),
         };
         outcome = section.and_then(|mut section| {

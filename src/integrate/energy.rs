@@ -1,0 +1,79 @@
+//! The dry soil's energy balance, a blow-up detector that needs no speed bound.
+//!
+//! Gravity and surface loads are the only physical sources of energy of a dry soil body between
+//! fixed walls; plastic flow, artificial viscosity and wall friction only dissipate. The
+//! artificial stress (Gray et al. 2001) is a numerical force that stores no energy, and is
+//! counted as a source too. So the kinetic energy K = Σ ½ m v² plus the elastic strain energy
+//! U = Σ (m/ρ) w(σ) cannot exceed their value at the start plus the work
+//! W = Σ_steps Σ m (g + a_load + a_art)·Δx done since. An explicit
+//! step past its stability limit creates energy from nothing, and the gain
+//! G = K + U − (K0 + U0) − W shows it although the particles stay inside the domain and below
+//! any speed bound. G is measured against M g L + K0 + U0 (M g L: the soil's weight times its
+//! height extent, the potential energy a slide can release).
+
+use crate::particles::SoilSet;
+use crate::soil::MaterialModel;
+use nalgebra::Vector2;
+
+/// A gain above this share of the scale is energy the run created: a blow-up. Stable runs keep
+/// the gain near or below zero (their energy dissipates); see `validation::calibration` for
+/// the runs that set it.
+pub const MAX_ENERGY_GAIN: f64 = 0.05;
+
+/// The running balance since the budget's start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnergyBudget {
+    /// K0 + U0 (J per metre of thickness).
+    pub start: f64,
+    /// W: the work of gravity, surface loads and the artificial stress since the start (J/m).
+    pub external_work: f64,
+    /// M g L + K0 + U0 (J/m), the budget's scale.
+    pub scale: f64,
+    /// The largest G / scale seen so far.
+    pub largest_gain: f64,
+}
+
+impl EnergyBudget {
+    /// A budget starting from the soil's present state, under gravity `g`.
+    pub fn new(soil: &SoilSet<2>, materials: &[MaterialModel], g: &Vector2<f64>) -> Self {
+        let (lo, hi) = (soil.position.iter()).fold((f64::INFINITY, f64::NEG_INFINITY), |r, x| {
+            (r.0.min(x.y), r.1.max(x.y))
+        });
+        let mass: f64 = soil.mass.iter().sum();
+        let start = kinetic(soil) + elastic(soil, materials);
+        EnergyBudget {
+            start,
+            external_work: 0.0,
+            scale: (mass * g.norm() * (hi - lo) + start).max(f64::MIN_POSITIVE),
+            largest_gain: 0.0,
+        }
+    }
+
+    /// Adds the work of the accelerations `external` (gravity, loads, artificial stress) over
+    /// one particle's
+    /// displacement `dx`.
+    #[inline]
+    pub fn add_work(&mut self, mass: f64, external: &Vector2<f64>, dx: &Vector2<f64>) {
+        self.external_work += mass * external.dot(dx);
+    }
+
+    /// G / scale now.
+    pub fn gain(&self, soil: &SoilSet<2>, materials: &[MaterialModel]) -> f64 {
+        (kinetic(soil) + elastic(soil, materials) - self.start - self.external_work) / self.scale
+    }
+}
+
+fn kinetic(soil: &SoilSet<2>) -> f64 {
+    (soil.mass.iter().zip(&soil.velocity))
+        .map(|(m, v)| 0.5 * m * v.norm_squared())
+        .sum()
+}
+
+fn elastic(soil: &SoilSet<2>, materials: &[MaterialModel]) -> f64 {
+    (0..soil.len())
+        .map(|i| {
+            let volume = soil.mass[i] / soil.density[i];
+            volume * materials[soil.material[i] as usize].strain_energy_density(&soil.stress[i])
+        })
+        .sum()
+}
