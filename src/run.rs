@@ -103,9 +103,10 @@ pub struct Summary {
     pub kinetic_energy_final: f64,
     pub max_displacement_m: f64,
     pub max_plastic_strain: f64,
-    /// The dry soil's largest energy gain beyond the work of gravity and loads over the run,
-    /// as a share of M g L + its initial energy (`integrate::EnergyBudget`; absent with water): near or below 0 in
-    /// a sound run, and a run stops above `integrate::MAX_ENERGY_GAIN`.
+    /// The dry soil's largest energy gain over the run beyond the work of gravity, loads and
+    /// the artificial stress, as a share of its energy scale (`integrate::EnergyBudget`; ≥ 0,
+    /// absent with water): tiny in a sound run; a run stops above
+    /// `integrate::MAX_ENERGY_GAIN`.
     pub energy_gain_max: Option<f64>,
     pub initial_state: Option<RampReport>,
     /// Where a run that stopped itself broke down (`None` otherwise).
@@ -349,18 +350,16 @@ pub fn run_with(
 pub fn resume(dir: &Path, quiet: bool) -> Result<RunOutcome, RunError> {
     let started = Instant::now();
     let mut r = checkpoint::Reader::open(&checkpoint_path(dir))?;
-    let case_path = PathBuf::from(r.text("case_path")?);
-    let overrides: Vec<String> = (r.text("overrides")?.lines()).map(String::from).collect();
-    let scene = Scene::load(&case_path, &overrides)?;
-    if r.u64("case_fingerprint")? != case_fingerprint(&scene) {
+    let header = Header::read(&mut r)?;
+    let scene = Scene::load(&header.case_path, &header.overrides)?;
+    if header.case_fingerprint != case_fingerprint(&scene) {
         return Err(RunError::Checkpoint(checkpoint::CheckpointError::Invalid(
             format!(
                 "the case {} (with its overrides) changed since the checkpoint was written",
-                case_path.display()
+                header.case_path.display()
             ),
         )));
     }
-    r.f64("checkpoint_time")?;
     let every = r.f64("checkpoint_every")?;
     let frames = r.u64("frames")? != 0;
     let mut sim = Simulation::new(scene)?;
@@ -419,13 +418,29 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<RunOutcome, RunError> {
 /// Test hook: a run exits (code 9, writing nothing more) right after this step, as if killed.
 pub const ABORT_AT_STEP: &str = "GEOSPH_TEST_ABORT_AT_STEP";
 
+/// The first entries of a checkpoint: which case it belongs to, and its simulated time.
+struct Header {
+    case_path: PathBuf,
+    overrides: Vec<String>,
+    case_fingerprint: u64,
+    time: f64,
+}
+
+impl Header {
+    fn read(r: &mut checkpoint::Reader) -> Result<Header, checkpoint::CheckpointError> {
+        Ok(Header {
+            case_path: PathBuf::from(r.text("case_path")?),
+            overrides: (r.text("overrides")?.lines()).map(String::from).collect(),
+            case_fingerprint: r.u64("case_fingerprint")?,
+            time: r.f64("checkpoint_time")?,
+        })
+    }
+}
+
 /// The simulated time of the checkpoint in `dir`.
 pub fn checkpoint_time(dir: &Path) -> Result<f64, checkpoint::CheckpointError> {
     let mut r = checkpoint::Reader::open(&checkpoint_path(dir))?;
-    r.text("case_path")?;
-    r.text("overrides")?;
-    r.u64("case_fingerprint")?;
-    r.f64("checkpoint_time")
+    Ok(Header::read(&mut r)?.time)
 }
 
 /// The checkpoint of the run writing to `dir`.

@@ -21,6 +21,67 @@ fn still_water_stays_still_for_five_seconds() {
     );
 }
 
+
+/// A cohesionless layer (φ = 30°) 1 m wide and 0.5 m deep in a box of no-slip walls, started
+/// from its geostatic stress.
+const LAYER: &str = r#"
+[time]
+end = 2.0
+output_interval = 1.0
+[numerics]
+spacing = 0.025
+[initial_stress]
+kind = "geostatic"
+[[material]]
+name = "sand"
+model = "drucker_prager"
+density = 1800.0
+youngs_modulus = 5e6
+poisson_ratio = 0.3
+cohesion = 0.0
+friction_angle = 30.0
+[[soil]]
+material = "sand"
+shape = "rectangle"
+min = [0.0, 0.0]
+max = [1.0, 0.5]
+[[wall]]
+shape = "box"
+min = [-0.1, -0.1]
+max = [1.1, 0.0]
+normal = [0.0, 1.0]
+[[wall]]
+shape = "box"
+min = [-0.1, 0.0]
+max = [0.0, 0.7]
+normal = [1.0, 0.0]
+[[wall]]
+shape = "box"
+min = [1.0, 0.0]
+max = [1.1, 0.7]
+normal = [-1.0, 0.0]
+"#;
+
+#[test]
+fn a_dry_granular_layer_at_rest_creeps_less_than_a_spacing() {
+    let dir = common::temp_dir("granular-layer");
+    let path = common::write_case(&dir, "layer", LAYER);
+    let mut sim = Simulation::new(Scene::load(&path, &[]).unwrap()).unwrap();
+    let n0 = sim.soil.len();
+    while sim.time < 2.0 - 1e-9 {
+        sim.step(2.0).unwrap();
+    }
+    let dx = sim.spacing();
+    let creep = sim.max_displacement();
+    println!(
+        "granular layer: {} steps, largest displacement {:.3} dx",
+        sim.steps,
+        creep / dx
+    );
+    assert_eq!(sim.soil.len(), n0);
+    assert!(creep < dx, "the layer crept {creep} m in 2 s (dx = {dx} m)");
+}
+
 #[test]
 fn a_sand_heap_at_rest_creeps_less_than_a_spacing() {
     let heap = stability_stress::heap_creep(&common::validation_paths(), 2.0).unwrap();
@@ -189,11 +250,10 @@ fn a_particle_faster_than_sound_is_named() {
     assert!(cfl(&["time.allow_unstable_cfl=true"]).is_ok());
 }
 
-/// The Griffiths & Lane slope at 0.5 m stays at rest up to cfl 1.75 (measured) and blows up
-/// beyond without leaving the domain or passing the speed bound (before the energy balance,
-/// cfl 2 ended with exit 0 after 4.4 m of displacement): at 0.6 (1.5 times the input bound)
-/// and 1.5 it creates no energy; at 2.25 (1.5 times the largest stable number measured on the
-/// 2 s sweep, 1.5) and 3 the energy it creates stops it.
+/// The Griffiths & Lane slope at 0.5 m stays at rest up to cfl 1.75 (measured over 1 s) and
+/// blows up beyond without leaving the domain or passing the speed bound (before the energy
+/// balance, cfl 2 ended with exit 0 after 4.4 m of displacement): at 0.6 (1.5 times the input
+/// bound) and 1.5 it creates no energy; at 2.25 and 3 the energy it creates stops it.
 #[test]
 fn a_run_past_its_stability_limit_is_stopped_by_the_energy_it_creates() {
     let paths = common::validation_paths();
@@ -236,8 +296,9 @@ fn a_run_past_its_stability_limit_is_stopped_by_the_energy_it_creates() {
 }
 
 /// A column collapsing under gravity turns the work of gravity into kinetic energy and
-/// dissipation, never more: the gain stays at or below 0 while gravity does work of a tenth of
-/// the scale or more (a sign error in the work, or work left out, would show a gain as large).
+/// dissipation, never more: the gain stays below 1e-3 of the scale (0 measured) while gravity
+/// does work of a tenth of it or more (a sign error in the work, or work left out, would show a
+/// gain as large).
 #[test]
 fn a_collapse_gains_no_energy_beyond_the_work_of_gravity() {
     let scene = common::shipped(

@@ -103,8 +103,8 @@ pub fn fitted_exponent(points: &[(f64, f64)]) -> f64 {
 pub fn soil_bench(paths: &Paths) -> Result<String, BenchError> {
     let case = "thesis_slope3_foundation";
     let steps = 2000;
-    // frames every 0.1 s of simulated time: about 5 frames in 2000 steps
-    let o = vec!["time.output_interval=0.1".to_string()];
+    // frames every 0.2 s of simulated time: about 5 frames in 2000 steps (at the case's cfl 0.4)
+    let o = vec!["time.output_interval=0.2".to_string()];
     let mut md = format!(
         "## Soil stage: {case} (stress-free start, {steps} steps)\n\n\
          | threads | soil particles | steps | wall (s) | soil particle-steps/s | neighbours | strain rate + stress | momentum | integrate | output |\n\

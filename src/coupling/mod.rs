@@ -220,11 +220,11 @@ impl Coupling {
             .into_par_iter()
             .map(|s| {
                 let x = &soil.position[s];
-                let near = self.water_of_soil[s].iter();
-                let in_water: f64 = near.clone().map(|&(_, w)| w).sum();
-                let in_pores: f64 = (near.filter(|&&(i, _)| self.skeleton.in_soil[i as usize]))
-                    .map(|&(_, w)| w)
-                    .sum();
+                let (in_water, in_pores) =
+                    (self.water_of_soil[s].iter()).fold((0.0, 0.0), |(all, pores), &(i, w)| {
+                        let in_pores = self.skeleton.in_soil[i as usize];
+                        (all + w, pores + if in_pores { w } else { 0.0 })
+                    });
                 // soil without pores counts as a boundary, like the walls
                 let (mut in_soil, mut in_walls) = (0.0, 0.0);
                 soil_grid.for_each_within(&soil.position, x, radius, |o| {

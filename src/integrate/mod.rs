@@ -93,7 +93,8 @@ pub enum Breakdown {
         culprit: Culprit,
     },
     /// The dry soil gained more than [`MAX_ENERGY_GAIN`] of its energy scale beyond the work of
-    /// gravity and loads ([`EnergyBudget`]): a blow-up; the culprit is the fastest particle.
+    /// gravity, loads and the artificial stress ([`EnergyBudget`]): a blow-up; the culprit is
+    /// the fastest particle.
     EnergyCreated {
         step: u64,
         time: f64,
@@ -193,9 +194,9 @@ impl std::fmt::Display for Breakdown {
                 culprit,
             } => write!(
                 f,
-                "step {step}, t = {time:.6e} s: the soil gained {gain:.3e} (M g L + its initial energy) beyond \
-                 the work of gravity and loads (the bound is {MAX_ENERGY_GAIN}); the fastest is \
-                 {culprit}"
+                "step {step}, t = {time:.6e} s: the soil gained {gain:.3e} of its energy scale \
+                 beyond the work of gravity, loads and the artificial stress (the bound is \
+                 {MAX_ENERGY_GAIN}): a blow-up; the fastest is {culprit}"
             ),
             Breakdown::SprayBurst { step, time, count } => write!(
                 f,
@@ -804,12 +805,17 @@ impl Simulation {
             return Ok(());
         }
         let s = &self.soil;
-        let fastest = (0..s.len())
+        let i = (0..s.len())
             .max_by(|&a, &b| s.velocity[a].norm().total_cmp(&s.velocity[b].norm()))
             .expect("soil present");
-        let culprit = self
-            .first_bad(|i| (i == fastest).then_some("fastest"), |_| None)
-            .expect("soil present");
+        let at = |x: &Vector2<f64>| [x.x, x.y];
+        let culprit = Culprit {
+            set: "soil",
+            id: s.id[i],
+            position: at(&s.position[i]),
+            initial_position: Some(at(&s.initial_position[i])),
+            field: "fastest",
+        };
         Err(Breakdown::EnergyCreated {
             step: self.steps,
             time: self.time,

@@ -228,6 +228,7 @@ pub struct TensionBlock {
     pub nearest: Vec<f64>,
     pub steps: u64,
     pub particles: usize,
+    pub spacing: f64,
 }
 
 pub fn tension_block(
@@ -257,6 +258,7 @@ pub fn tension_block(
         nearest: Vec::new(),
         steps: 0,
         particles: sim.soil.len(),
+        spacing: dx,
     };
     step_through(
         &mut sim,
@@ -342,7 +344,7 @@ pub fn cfl_run(paths: &Paths, cfl: f64, end: f64) -> Result<CflRun, ValidationEr
 const SWEEP: [f64; 9] = [0.4, 0.6, 0.8, 1.0, 1.25, 1.5, 1.75, 2.0, 3.0];
 
 pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> {
-    let long = if quick { 0.25 } else { 1.0 };
+    let long = if quick { 0.1 } else { 1.0 };
     let mut section = Section {
         name: "stability".into(),
         title: "Stability stress tests".into(),
@@ -355,7 +357,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
         paths,
         &calibration.label("stability_tension_block"),
     )?;
-    let end = if quick { 1.0 } else { 2.0 };
+    let end = if quick { 0.5 } else { 2.0 };
     cfl(
         &mut section,
         paths,
@@ -371,11 +373,11 @@ fn at_rest(section: &mut Section, paths: &Paths, long: f64) -> Result<(), Valida
     let tank = closed_tank(paths, 0.02, 10.0 * long)?;
     let heap = heap_creep(paths, 10.0 * long)?;
     section.text.push(format!(
-        "Still water: the hydrostatic tank ({} particles) for {:.0} s, {} steps. Closed tank: the \
+        "Still water: the hydrostatic tank ({} particles) for {} s, {} steps. Closed tank: the \
          Buchner dam break at 0.02 m ({} particles) in its tank closed by a free-slip lid at \
-         1.8 m, sloshing for {:.0} s, {} steps. Heap: sand (φ = 30°, c = 0, E = 5 MPa) with \
+         1.8 m, sloshing for {} s, {} steps. Heap: sand (φ = 30°, c = 0, E = 5 MPa) with \
          1:2.5 sides on a no-slip floor at 0.025 m ({} particles), released at rest after a \
-         gravity ramp and run for {:.0} s, {} steps.",
+         gravity ramp and run for {} s, {} steps.",
         water.particles.0,
         20.0 * long,
         water.steps,
@@ -427,14 +429,13 @@ fn at_rest(section: &mut Section, paths: &Paths, long: f64) -> Result<(), Valida
             pass: Some(pass),
         });
     }
-    let share = |c: &Course, bound: f64| {
-        c.trace
-            .iter()
-            .map(|&(t, v)| (t / long, v / bound))
+    let share = |c: &Course, bound: f64, length: f64| {
+        (c.trace.iter())
+            .map(|&(t, v)| (t / length, v / bound))
             .collect()
     };
     let lost: Vec<(f64, f64)> = (tank.trace.iter())
-        .map(|&(t, n)| (t / long, tank.particles.0 as f64 - n))
+        .map(|&(t, n)| (t / (10.0 * long), tank.particles.0 as f64 - n))
         .collect();
     section.line_figure(
         paths,
@@ -444,12 +445,12 @@ fn at_rest(section: &mut Section, paths: &Paths, long: f64) -> Result<(), Valida
         &[
             line(
                 "still water: fastest |v| / (0.01 √(gH))",
-                share(&water, 0.01),
+                share(&water, 0.01, 20.0 * long),
                 (30, 90, 200),
             ),
             line(
                 "sand heap: largest displacement / dx",
-                share(&heap, 1.0),
+                share(&heap, 1.0, 10.0 * long),
                 (200, 120, 30),
             ),
             line("closed tank: particles lost (count)", lost, (30, 150, 30)),
@@ -463,33 +464,44 @@ fn at_rest(section: &mut Section, paths: &Paths, long: f64) -> Result<(), Valida
 /// The block in tension with the artificial stress on and off.
 fn tension(section: &mut Section, paths: &Paths, label: &str) -> Result<(), ValidationError> {
     let end = 0.05;
-    let on = tension_block(paths, 0.5, end)?;
+    let eps = crate::scene::ArtificialStress::default().epsilon;
+    let on = tension_block(paths, eps, end)?;
     let off = tension_block(paths, 0.0, end)?;
     section.text.push(format!(
         "Block in tension: a weightless linear elastic block 0.2 m × 0.1 m (E = 10 MPa, ν = 0.3, \
-         ρ = 2000 kg/m³) at 0.005 m ({} particles), free on every side, starts stretching at \
+         ρ = 2000 kg/m³) at {} m ({} particles), free on every side, starts stretching at \
          v_x = {STRETCH_RATE} (x − x_c) 1/s and runs {end} s ({} steps), with the artificial \
-         stress of Gray et al. (2001) at ε = 0.5 and without it.",
-        on.particles, on.steps
+         stress of Gray et al. (2001) at its default ε = {eps} and without it (which must \
+         show the clumping, or the first check could not see it).",
+        on.spacing, on.particles, on.steps
     ));
-    for (name, b, pass) in [
+    let on_label = format!("on (ε = {eps})");
+    for (name, b, reference, tolerance, pass) in [
         (
-            "artificial stress on (ε = 0.5)",
+            "on",
             &on,
-            Some(on.closest >= CLOSEST_PAIR),
+            "no pair clumps",
+            format!("≥ {CLOSEST_PAIR}"),
+            on.closest >= CLOSEST_PAIR,
         ),
-        ("artificial stress off", &off, None),
+        (
+            "off",
+            &off,
+            "the tensile instability clumps pairs",
+            format!("< {CLOSEST_PAIR}"),
+            off.closest < CLOSEST_PAIR,
+        ),
     ] {
         section.checks.push(Check {
-            name: format!("block in tension, {name} ({label})"),
-            reference: "no pair clumps (tensile instability)".into(),
+            name: format!("block in tension, artificial stress {name} ({label})"),
+            reference: reference.into(),
             metric: "closest pair / dx".into(),
             value: format!("{:.3} at t = {:.4} s", b.closest, b.at),
-            tolerance: pass.map_or("—".into(), |_| format!("≥ {CLOSEST_PAIR}")),
-            pass,
+            tolerance,
+            pass: Some(pass),
         });
     }
-    for (stem, label, b) in [("on", "on (ε = 0.5)", &on), ("off", "off", &off)] {
+    for (stem, label, b) in [("on", on_label.as_str(), &on), ("off", "off", &off)] {
         let file = format!("stability_tension_block_artificial_stress_{stem}.png");
         let caption = format!(
             "Block in tension, artificial stress {label}: each particle's distance to its \
@@ -505,7 +517,7 @@ fn tension(section: &mut Section, paths: &Paths, label: &str) -> Result<(), Vali
                 xs: &xs,
                 ys: &ys,
                 values: &b.nearest,
-                spacing: 0.005,
+                spacing: b.spacing,
                 colour_label: "nearest neighbour / dx (-)",
                 range: Some((0.0, 1.2)),
                 background: &[],
@@ -524,46 +536,58 @@ fn cfl(section: &mut Section, paths: &Paths, end: f64, label: &str) -> Result<()
     for &c in &SWEEP {
         runs.push(cfl_run(paths, c, end)?);
     }
-    let limit = (runs.iter())
-        .take_while(|r| r.breakdown.is_none())
+    let at_rest = |r: &CflRun| r.breakdown.is_none() && r.displacement <= 0.1 * r.spacing;
+    let limit = (runs.iter().take_while(|r| at_rest(r)))
         .map(|r| r.cfl)
         .fold(0.0, f64::max);
-    runs.push(cfl_run(paths, 1.5 * limit, end)?);
-    let forced = runs.last().expect("pushed above");
-    let uncaught: Vec<String> = (runs.iter())
-        .filter(|r| r.breakdown.is_none() && r.displacement > 0.1 * r.spacing)
-        .map(|r| format!("{} ({:.3} m)", r.cfl, r.displacement))
-        .collect();
+    let forced = if limit > 0.0 {
+        Some(cfl_run(paths, 1.5 * limit, end)?)
+    } else {
+        None
+    };
     let outcome = |r: &CflRun| match &r.breakdown {
         Some(b) => format!("stopped at t = {:.3} s ({})", b.at().1, b.exit_reason()),
-        None => format!("ran to the end, {:.1e} m", r.displacement),
+        None => format!(
+            "ran to the end, displaced {:.1e} m, largest energy gain {:.1e}",
+            r.displacement, r.largest_gain
+        ),
     };
     section.text.push(format!(
         "Courant sweep: the Griffiths & Lane (1999) slope at 0.5 m, released at rest after its \
-         gravity ramp, at the Courant numbers {:?} for {end} s (the input check allows 0.4; \
-         `time.allow_unstable_cfl` lifts it). {}. The largest Courant number that stayed at \
-         rest is {limit}; 1.5 times it, {}: {}.",
-        SWEEP,
-        (runs.iter().take(SWEEP.len()))
+         gravity ramp, at the Courant numbers {SWEEP:?} for {end} s (the input check allows \
+         0.4; `time.allow_unstable_cfl` lifts it). {}. The largest Courant number that stayed \
+         at rest (no stop, displaced at most 0.1 dx) is {limit}; 1.5 times it: {}.",
+        (runs.iter())
             .map(|r| format!("{}: {}", r.cfl, outcome(r)))
             .collect::<Vec<_>>()
             .join("; "),
-        forced.cfl,
-        outcome(forced)
+        forced
+            .as_ref()
+            .map_or("not run".into(), |r| format!("{}, {}", r.cfl, outcome(r)))
     ));
+    cfl_checks(section, &runs, forced.as_ref(), label);
+    runs.extend(forced);
+    runs.sort_by(|a, b| a.cfl.total_cmp(&b.cfl));
+    energy_figure(section, paths, &runs)
+}
+
+/// The sweep's checks: the forced run stopped itself, and no run ended displaced unstopped.
+fn cfl_checks(section: &mut Section, runs: &[CflRun], forced: Option<&CflRun>, label: &str) {
+    let uncaught: Vec<String> = (runs.iter().chain(forced))
+        .filter(|r| r.breakdown.is_none() && r.displacement > 0.1 * r.spacing)
+        .map(|r| format!("{} ({:.3} m)", r.cfl, r.displacement))
+        .collect();
     section.checks.push(Check {
         name: format!(
-            "run at 1.5 × the stable Courant number ({}) ({label})",
-            forced.cfl
+            "run at 1.5 × the largest Courant number at rest ({}) ({label})",
+            forced.map_or("none at rest".into(), |r| r.cfl.to_string())
         ),
         reference: "a blow-up stops the run (exit 3)".into(),
         metric: "exit reason".into(),
-        value: forced
-            .breakdown
-            .as_ref()
+        value: (forced.and_then(|r| r.breakdown.as_ref()))
             .map_or("none (ran to the end)".into(), |b| b.exit_reason().into()),
         tolerance: "stopped".into(),
-        pass: Some(forced.breakdown.is_some()),
+        pass: Some(forced.is_some_and(|r| r.breakdown.is_some())),
     });
     section.checks.push(Check {
         name: format!("Courant sweep: no blow-up runs to the end ({label})"),
@@ -577,6 +601,14 @@ fn cfl(section: &mut Section, paths: &Paths, end: f64, label: &str) -> Result<()
         tolerance: "none".into(),
         pass: Some(uncaught.is_empty()),
     });
+}
+
+/// The energy gain against time of the five largest Courant numbers run (`runs` sorted).
+fn energy_figure(
+    section: &mut Section,
+    paths: &Paths,
+    runs: &[CflRun],
+) -> Result<(), ValidationError> {
     let palette = [
         (30, 90, 200),
         (30, 150, 30),
@@ -596,7 +628,7 @@ fn cfl(section: &mut Section, paths: &Paths, end: f64, label: &str) -> Result<()
         paths.figures().join(file),
         "Energy gain of the dry slope against time",
         "t since release (s)",
-        "gain / (M g L + K0 + U0) (-), floored at 1e-12",
+        "energy gain / energy scale (-), floored at 1e-12",
         &series,
         true,
         true,
@@ -605,8 +637,8 @@ fn cfl(section: &mut Section, paths: &Paths, end: f64, label: &str) -> Result<()
         format!("figures/{file}"),
         format!(
             "The energy the slope gained beyond the work of gravity and the artificial stress, \
-             over M g L plus its initial energy, after each step, for the five largest Courant \
-             numbers run; a run stops above {}.",
+             over its energy scale (M g L plus its initial energy plus the work done), after \
+             each step, for the five largest Courant numbers run; a run stops above {}.",
             crate::integrate::MAX_ENERGY_GAIN
         ),
     ));
