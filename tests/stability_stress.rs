@@ -21,7 +21,6 @@ fn still_water_stays_still_for_five_seconds() {
     );
 }
 
-
 /// A cohesionless layer (φ = 30°) 1 m wide and 0.5 m deep in a box of no-slip walls, started
 /// from its geostatic stress.
 const LAYER: &str = r#"
