@@ -130,6 +130,24 @@ pub struct Course {
     pub particles: (usize, usize),
 }
 
+/// Runs to `end`, sampling `value` at 100 equal intervals; `count` gives the particles.
+fn sampled(
+    sim: &mut Simulation,
+    end: f64,
+    count: impl Fn(&Simulation) -> usize,
+    value: impl Fn(&Simulation) -> f64,
+) -> Result<Course, Breakdown> {
+    let mut trace = Vec::new();
+    let start = count(sim);
+    step_through(sim, end, 100, |_| {}, |s| trace.push((s.time, value(s))))?;
+    Ok(Course {
+        largest: 0.0,
+        trace,
+        steps: sim.steps,
+        particles: (start, count(sim)),
+    })
+}
+
 /// The hydrostatic tank at rest for `end` s: the fastest water speed over the run as a share of
 /// √(g H) (H the depth).
 pub fn still_water(paths: &Paths, end: f64) -> Result<Course, ValidationError> {
@@ -174,19 +192,9 @@ pub fn closed_tank(paths: &Paths, spacing: f64, end: f64) -> Result<Course, Vali
     ];
     let scene = scratch_scene(paths, "closed_tank", &(text + LID), &overrides)?;
     let mut sim = Simulation::new(scene).map_err(|e| err(e.to_string()))?;
-    let mut c = Course {
-        particles: (sim.water.len(), 0),
-        ..Default::default()
-    };
-    step_through(
-        &mut sim,
-        end,
-        100,
-        |_| {},
-        |s| c.trace.push((s.time, s.water.len() as f64)),
-    )
-    .map_err(|b| err(b.to_string()))?;
-    (c.steps, c.particles.1) = (sim.steps, sim.water.len());
+    let count = |s: &Simulation| s.water.len();
+    let mut c =
+        sampled(&mut sim, end, count, |s| count(s) as f64).map_err(|b| err(b.to_string()))?;
     c.largest = (c.particles.0 - c.particles.1) as f64;
     Ok(c)
 }
@@ -200,19 +208,9 @@ pub fn heap_creep(paths: &Paths, end: f64) -> Result<Course, ValidationError> {
     sim.settle_under_gravity(|_, _| {})
         .map_err(|b| err(b.to_string()))?;
     let dx = sim.spacing();
-    let mut c = Course {
-        particles: (sim.soil.len(), 0),
-        ..Default::default()
-    };
-    step_through(
-        &mut sim,
-        end,
-        100,
-        |_| {},
-        |s| c.trace.push((s.time, s.max_displacement() / dx)),
-    )
-    .map_err(|b| err(b.to_string()))?;
-    (c.largest, c.steps, c.particles.1) = (sim.max_displacement() / dx, sim.steps, sim.soil.len());
+    let creep = |s: &Simulation| s.max_displacement() / dx;
+    let mut c = sampled(&mut sim, end, |s| s.soil.len(), creep).map_err(|b| err(b.to_string()))?;
+    c.largest = creep(&sim);
     Ok(c)
 }
 
