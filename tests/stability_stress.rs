@@ -114,7 +114,8 @@ fn a_dam_break_in_a_closed_tank_keeps_every_particle_through_the_impact() {
 #[test]
 fn the_artificial_stress_keeps_a_block_in_tension_from_clumping() {
     let paths = common::validation_paths();
-    let on = stability_stress::tension_block(&paths, 0.5, 0.05).unwrap();
+    let eps = geosph::scene::ArtificialStress::default().epsilon;
+    let on = stability_stress::tension_block(&paths, eps, 0.05).unwrap();
     let off = stability_stress::tension_block(&paths, 0.0, 0.05).unwrap();
     println!(
         "closest pair: {:.3} dx with, {:.3} dx without",
