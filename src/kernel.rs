@@ -170,6 +170,11 @@ where
         self.weight += w;
     }
 
+    /// Σ w, the weight added.
+    pub fn weight(&self) -> f64 {
+        self.weight
+    }
+
     /// The average, `None` where no weight was added.
     pub fn mean(&self) -> Option<T> {
         (self.weight > 0.0).then(|| self.sum * (1.0 / self.weight))

@@ -60,7 +60,13 @@ fn bad_cases() -> Vec<(&'static str, String, &'static str)> {
         (
             "missing_key",
             replace("spacing = 0.05\n", ""),
-            "`numerics`: missing field `spacing`",
+            "`numerics.spacing`: missing field `spacing`",
+        ),
+        (
+            // inside an internally tagged table (serde buffers it, the path stops at it)
+            "missing_nested_key",
+            replace("youngs_modulus = 1e6\n", ""),
+            "`material.0.youngs_modulus`: missing field `youngs_modulus`",
         ),
         (
             "wrong_type",

@@ -57,6 +57,14 @@ fn code_only(text: &str) -> String {
                 }
                 out.push(' ');
             }
+            ('\'', Some('"' | '\\')) => {
+                // a char literal of a double quote, '"' or '\"', is not a string's start
+                let literal: String = chars.clone().take(3).collect();
+                let length = ["\"'", "\\\"'"].iter().find(|l| literal.starts_with(**l));
+                let length = length.map_or(0, |l| l.chars().count());
+                chars.by_ref().take(length).for_each(drop);
+                out.push(' ');
+            }
             ('"', _) => {
                 let mut escaped = false;
                 for c in chars.by_ref() {
@@ -200,6 +208,10 @@ fn the_checker_sees_an_upward_import_and_a_sibling_import() {
     let hidden = "/// See [`crate::integrate`].\nuse crate::kernel::Kernel; // crate::run\n\
                   /* crate::output */ let s = \"crate::bench // \\\" crate::run\";\n";
     assert!(violations("fluid", 1, hidden).is_empty());
+    let after_quote_char = "let q = ('\"', '\\\"', 'a');\nuse crate::run::Summary; // '\"'\n";
+    assert_eq!(violations("fluid", 1, after_quote_char), ["fluid → run"]);
+    let lifetime = "fn f<'a>(x: &'a str) -> &'a str { crate::bench::go(x) }\n";
+    assert_eq!(violations("fluid", 1, lifetime), ["fluid → bench"]);
     assert!(violations("output", 1, "use crate::soil::invariants;\n").is_empty());
 }
 

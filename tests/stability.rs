@@ -85,9 +85,17 @@ fn strength_reduction_on_griffiths_lane_at_coarse_spacing() {
         );
         assert!(t.failed || !t.criterion.failed, "{t:?}");
     }
+    let table = common::validation_paths()
+        .reference(FOS_REFERENCES)
+        .unwrap();
+    let reference = FosReferences::read(&table, "griffiths_lane_1999_ex1")
+        .unwrap()
+        .and_then(|r| r.strength_reduction)
+        .unwrap()
+        .value;
     assert!(
-        (r.fos - 1.4).abs() <= 0.1 * 1.4,
-        "F = {} ({:?})",
+        (r.fos - reference).abs() <= 0.1 * reference,
+        "F = {} ({:?}) against {reference}",
         r.fos,
         r.bracket
     );

@@ -3,9 +3,10 @@
 //! `dam_break_1x2` and its soil particle-step against the same slope dry; the pressure solve
 //! across conductivities from 1e-2 to 1e-7 m/s.
 
-use super::{BenchError, Target, TARGETS};
+use super::BenchError;
 use crate::integrate::Simulation;
 use crate::scene::Scene;
+use crate::validation::references::{Target, TARGETS};
 use crate::validation::Paths;
 
 /// Steps each run takes (the coupled slope's step is the soil's, 4e-4 s at dx = 0.5 m).

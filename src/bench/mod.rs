@@ -12,32 +12,12 @@ pub use error::BenchError;
 
 use crate::run::{run, RunOptions, Summary};
 use crate::scene::Scene;
+use crate::validation::references::{Target, TARGETS};
 use crate::validation::{create_dir, stamp_line, write_file, Paths, Table, ValidationError};
 use std::path::PathBuf;
 
-/// The targets the benchmarks print, with the issue that set each.
-pub const TARGETS: &str = "targets.csv";
 /// The peer timings and converged front of `dam_break_1x2` quoted in issue 3.
 pub const QUOTED_1X2: &str = "dam_break_1x2_quoted.csv";
-
-/// A target of [`TARGETS`].
-pub struct Target {
-    pub value: f64,
-    pub unit: String,
-    /// The issue (and item) that set it.
-    pub where_from: String,
-}
-
-impl Target {
-    /// Reads target `name`.
-    pub fn read(targets: &Table, name: &str) -> Result<Target, ValidationError> {
-        Ok(Target {
-            value: targets.value(name, "value")?,
-            unit: targets.text(name, "unit")?.to_string(),
-            where_from: targets.text(name, "where_from")?.to_string(),
-        })
-    }
-}
 
 /// One timed run.
 pub struct Timing {

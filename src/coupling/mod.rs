@@ -40,7 +40,7 @@
 //! ([`crate::boundary`]).
 
 use crate::fluid::seepage::Skeleton;
-use crate::kernel::Kernel;
+use crate::kernel::{Kernel, ShepardSum};
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::particles::{FluidSet, SoilSet, WallSet};
 use crate::scene::{Pores, Scene, Slip};
@@ -322,22 +322,20 @@ impl Coupling {
             if self.pores[soil.material[s] as usize].is_none() {
                 continue;
             }
-            let (sum, weight) = (near.iter()).fold((0.0, 0.0), |(a, b), &(i, w)| {
-                (a + beyond(i as usize) * w, b + w)
-            });
+            let mut mean = ShepardSum::new();
+            near.iter()
+                .for_each(|&(i, w)| mean.add(beyond(i as usize), w));
             soil.saturation[s] = self.saturation[s];
             let potential = self.gravity.dot(&soil.position[s]);
             let hydrostatic = self.rho_w * (potential - self.level_potential).max(0.0);
             // at the water's edge (less than half the support in water: soil above a water
             // table) the extrapolated hydrostatic part would read suction the water lacks
-            let edge = weight * self.cell < 0.5 * self.full_support;
-            (soil.pore_pressure[s], soil.excess_pore_pressure[s]) = match (weight > 0.0, edge) {
-                (true, false) => {
-                    let p = sum / weight + self.rho_w * potential;
-                    (p, p - hydrostatic)
-                }
-                (true, true) => ((sum / weight + self.rho_w * potential).max(0.0), 0.0),
-                (false, _) => (0.0, 0.0),
+            let edge = mean.weight() * self.cell < 0.5 * self.full_support;
+            let p = mean.mean().map(|beyond| beyond + self.rho_w * potential);
+            (soil.pore_pressure[s], soil.excess_pore_pressure[s]) = match (p, edge) {
+                (Some(p), false) => (p, p - hydrostatic),
+                (Some(p), true) => (p.max(0.0), 0.0),
+                (None, _) => (0.0, 0.0),
             };
         }
     }

@@ -69,8 +69,7 @@
 //! velocity does not depend on how short the step is. The density term is taken in the
 //! interior only (no particle within 2h on the free surface): in the free-surface band the
 //! kernel sum is cut by the surface, not a volume error, and the term pulled the top rows down
-//! (measured: the hydrostatic tank's top row sped up tenfold every 4 s and the tank blew up near
-//! 14.5 s; with the interior alone it stays at 1.4e-5 m/s to 16 s).
+//! until still water blew up (the stability section's still-water run watches it).
 //!
 //! Time step (no sound speed): Δt = min(CFL h/|v|_max, 0.1 √(h/|a|_max), 0.125 h²/ν), with
 //! |a|_max the largest explicit (body force and viscous) acceleration of the last step, at least
@@ -188,17 +187,10 @@ impl FluidTimers {
 }
 
 /// Why a fluid step failed.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FluidError {
-    Solver(LinsolveError),
-}
-
-impl std::fmt::Display for FluidError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            FluidError::Solver(e) => write!(f, "pressure solve failed: {e}"),
-        }
-    }
+    #[error("pressure solve failed: {0}")]
+    Solver(#[source] LinsolveError),
 }
 
 /// The water phase's stage: options, work arrays and statistics. Exists only when the scene has

@@ -132,7 +132,7 @@ pub enum Breakdown {
     PressureSolve {
         step: u64,
         time: f64,
-        message: String,
+        error: FluidError,
     },
 }
 
@@ -227,11 +227,18 @@ impl std::fmt::Display for Breakdown {
                 "step {step}, t = {time:.6e} s: {count} water particles were thrown out of the \
                  domain"
             ),
-            Breakdown::PressureSolve {
-                step,
-                time,
-                message,
-            } => write!(f, "step {step}, t = {time:.6e} s: {message}"),
+            Breakdown::PressureSolve { step, time, error } => {
+                write!(f, "step {step}, t = {time:.6e} s: {error}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for Breakdown {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Breakdown::PressureSolve { error, .. } => Some(error),
+            _ => None,
         }
     }
 }
@@ -572,10 +579,10 @@ impl Simulation {
         let skeleton = self.coupling.as_ref().map(|c| &c.skeleton);
         fluid
             .step(&mut self.water, walls_for_water, &g, (dt, stable), skeleton)
-            .map_err(|FluidError::Solver(e)| Breakdown::PressureSolve {
+            .map_err(|error| Breakdown::PressureSolve {
                 step: self.steps,
                 time: self.time,
-                message: e.to_string(),
+                error,
             })?;
         if let Some(coupling) = self.coupling.as_mut() {
             coupling.correct_soil(&mut self.soil, &self.water, self.time);

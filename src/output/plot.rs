@@ -104,6 +104,8 @@ pub enum SeriesStyle {
     Line,
     /// Open circles at the points, not joined.
     Markers,
+    /// Crosses (×) at the points, not joined: a second set of markers that circles do not hide.
+    Crosses,
 }
 
 /// One data series of a [`line_chart`].
@@ -311,6 +313,7 @@ pub fn line_chart(
         let mark = match s.style {
             SeriesStyle::Line => Mark::Line { dashed: false },
             SeriesStyle::Markers => Mark::Circle,
+            SeriesStyle::Crosses => Mark::Cross,
         };
         (s.label.as_str(), rgb(s.colour), mark)
     }));
@@ -700,10 +703,20 @@ fn colour_bar(root: &Area, area: &Area, range: Range<f64>, label: &str) -> Resul
     }
     let outline = [(xs.start, ys.start), (xs.end - 1, ys.end - 1)];
     root.draw(&Rectangle::new(outline, BLACK.stroke_width(1)))?;
-    let style = font(DESC_SIZE)
+    // the label runs along the bar: as large as fits its height, and never up into the title
+    let room = (ys.end - ys.start).max(0) as u32;
+    let mut size = DESC_SIZE;
+    while size > MIN_TITLE_SIZE && text_width(label, size)? > room {
+        size -= 1;
+    }
+    let half = text_width(label, size)? as i32 / 2;
+    let style = font(size)
         .transform(FontTransform::Rotate270)
         .pos(Pos::new(HPos::Center, VPos::Top));
-    let at = (xs.end + BAR_TICK_LABELS as i32, (ys.start + ys.end) / 2);
+    let at = (
+        xs.end + BAR_TICK_LABELS as i32,
+        ((ys.start + ys.end) / 2).max(ys.start + half),
+    );
     root.draw_text(label, &style, at)?;
     Ok(())
 }
@@ -824,6 +837,10 @@ fn draw_xy(
             SeriesStyle::Markers => {
                 let style = colour.stroke_width(2);
                 chart.draw_series(points.iter().map(|&p| Circle::new(p, 5, style)))?;
+            }
+            SeriesStyle::Crosses => {
+                let style = colour.stroke_width(2);
+                chart.draw_series(points.iter().map(|&p| Cross::new(p, 5, style)))?;
             }
         }
     }
@@ -1001,6 +1018,7 @@ enum Mark {
     Square,
     Line { dashed: bool },
     Circle,
+    Cross,
 }
 
 struct LegendEntry<'a> {
@@ -1075,6 +1093,9 @@ fn draw_legend(root: &Area, side: &Area, entries: &[LegendEntry]) -> Result<(), 
             }
             Mark::Circle => {
                 root.draw(&Circle::new((cx, y), 5, e.colour.stroke_width(2)))?;
+            }
+            Mark::Cross => {
+                root.draw(&Cross::new((cx, y), 5, e.colour.stroke_width(2)))?;
             }
         }
         root.draw_text(e.label, &text, (right + pad, y))?;
@@ -1302,6 +1323,33 @@ mod tests {
         let plot_rows = TITLE_H + MARGIN..CHART_HEIGHT - MARGIN - X_AREA;
         let y_labels = dark_row_runs(&img, label_columns, plot_rows);
         assert!(y_labels >= 3, "{y_labels} y tick labels");
+    }
+
+    #[test]
+    fn a_long_colour_bar_label_stays_below_the_title_strip() {
+        // a wide, low field: the plot (and the bar) at its smallest height
+        let (xs, ys): (Vec<f64>, Vec<f64>) = (0..200).map(|i| (i as f64 * 0.1, 0.0)).unzip();
+        let values: Vec<f64> = (0..200).map(f64::from).collect();
+        let path = temp_png("long_bar_label.png");
+        let field = ParticleField {
+            title: "T",
+            xs: &xs,
+            ys: &ys,
+            values: &values,
+            spacing: 0.1,
+            colour_label: "equivalent plastic strain at the end of the failing trial (-)",
+            range: None,
+            background: &[],
+            lines: &[],
+        };
+        particle_field(&path, &field).unwrap();
+        let img = read_rgb(&path);
+        let label_columns = WIDTH - BAR_LABELS + BAR_TICK_LABELS - 10..WIDTH;
+        assert_eq!(
+            dark_row_runs(&img, label_columns.clone(), 0..TITLE_H + MARGIN),
+            0
+        );
+        assert!(dark_row_runs(&img, label_columns, TITLE_H + MARGIN..img.height()) >= 1);
     }
 
     #[test]

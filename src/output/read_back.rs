@@ -20,15 +20,22 @@ pub struct Frame {
 }
 
 /// The `(time, file)` entries of set `name` in the one PVD file in `dir`.
-fn series(dir: &Path, name: &str) -> Result<Vec<(f64, PathBuf)>, String> {
-    let pvds: Vec<PathBuf> = (std::fs::read_dir(dir).map_err(|e| e.to_string())?)
+fn series(dir: &Path, name: &str) -> Result<Vec<(f64, PathBuf)>, ReadError> {
+    let fail = |reason: String| ReadError {
+        dir: dir.to_path_buf(),
+        reason,
+    };
+    let pvds: Vec<PathBuf> = (std::fs::read_dir(dir).map_err(|e| fail(e.to_string()))?)
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "pvd"))
         .collect();
     let [pvd] = pvds.as_slice() else {
-        return Err(format!("expected one .pvd file, found {}", pvds.len()));
+        return Err(fail(format!(
+            "expected one .pvd file, found {}",
+            pvds.len()
+        )));
     };
-    let text = std::fs::read_to_string(pvd).map_err(|e| e.to_string())?;
+    let text = std::fs::read_to_string(pvd).map_err(|e| fail(e.to_string()))?;
     let attr = |line: &str, key: &str| {
         let start = line.find(&format!("{key}=\""))? + key.len() + 2;
         Some(line[start..].split('"').next()?.to_string())
@@ -56,7 +63,7 @@ pub fn frame_near(
         dir: dir.to_path_buf(),
         reason,
     };
-    let entries = series(dir, name).map_err(fail)?;
+    let entries = series(dir, name)?;
     let distance = |t: f64| time.map_or(-t, |target| (t - target).abs());
     let (t, file) = (entries.iter())
         .min_by(|a, b| distance(a.0).total_cmp(&distance(b.0)))

@@ -31,8 +31,7 @@ pub enum CaseError {
         key: String,
         reason: String,
     },
-    /// The schema refuses a key: unknown, missing (`key` is then its table), of the wrong type,
-    /// or an unknown variant.
+    /// The schema refuses a key: unknown, missing, of the wrong type, or an unknown variant.
     #[error("{}: {}{reason}", file.display(), Key(key))]
     Schema {
         file: PathBuf,
@@ -115,12 +114,10 @@ fn deserialise(table: &toml::Table) -> Result<CaseFile, (String, String)> {
         Ok(case) => return Ok(case),
         Err(e) => e,
     };
-    // serde buffers an internally tagged table (`shape`, `model`, `kind`), so the path stops
-    // at it; the key at fault there is the one whose removal changes the error (a missing key
-    // is not found that way: every required key's removal would)
-    let inner = (!reason.starts_with("missing field"))
-        .then(|| culprit(table, &path, &reason))
-        .flatten();
+    // a missing key is named by serde; otherwise serde buffers an internally tagged table
+    // (`shape`, `model`, `kind`), so the path stops at it, and the key at fault there is the
+    // one whose removal changes the error
+    let inner = missing_field(&reason).or_else(|| culprit(table, &path, &reason));
     let key = path
         .iter()
         .cloned()
@@ -128,6 +125,14 @@ fn deserialise(table: &toml::Table) -> Result<CaseFile, (String, String)> {
         .collect::<Vec<_>>()
         .join(".");
     Err((key, reason))
+}
+
+/// The field a missing-field error names: the quoted name in `reason`, when `reason` is
+/// exactly serde's own missing-field message for that name (`serde::de::Error::missing_field`).
+fn missing_field(reason: &str) -> Option<String> {
+    let name = reason.split('`').nth(1)?;
+    let serdes = <serde::de::value::Error as serde::de::Error>::missing_field("FIELD");
+    (serdes.to_string().replacen("FIELD", name, 1) == reason).then(|| name.to_string())
 }
 
 /// One deserialisation: the case, or the path segments and serde's message.

@@ -1450,20 +1450,4 @@ mod tests {
         };
         check_grid_independence(&acads(), grid, 10.0);
     }
-
-    #[test]
-    fn griffiths_lane_reference() {
-        let s = griffiths_lane();
-        let r = critical_circle(&s, &default_search(&s)).expect("critical circle");
-        report("griffiths_lane_1999_ex1", &r);
-        assert!((r.fos / 1.38 - 1.0).abs() < 0.03, "F = {}", r.fos);
-    }
-
-    #[test]
-    fn acads_reference() {
-        let s = acads();
-        let r = critical_circle(&s, &default_search(&s)).expect("critical circle");
-        report("acads_ex1a", &r);
-        assert!((r.fos / 1.00 - 1.0).abs() < 0.03, "F = {}", r.fos);
-    }
 }

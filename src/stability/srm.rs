@@ -279,11 +279,12 @@ fn near_side_walls(x: &[Vector2<f64>], walls: &WallSet<2>, reach: f64) -> Vec<bo
 /// The slip band of a failing trial, where it meets the initial ground surface and the
 /// largest plastic strain away from the side walls.
 ///
-/// A slip surface bounds the mass that slides on it: its ends are the leftmost and rightmost
-/// particles of the ground surface (the top of each lattice column, in the initial
-/// configuration, away from the side walls) still moving at the end of the trial faster than
-/// [`SLIDING`] of the fastest on that surface (the settling under gravity has died out by
-/// then; a failing trial is one whose sliding mass still moves).
+/// A slip surface bounds the mass that slides on it: its ends are the ends of the unbroken
+/// run of ground-surface particles (the top of each lattice column, in the initial
+/// configuration, away from the side walls) around the fastest of them that still move at the
+/// end of the trial faster than [`SLIDING`] of the fastest (the settling under gravity has died
+/// out by then; a failing trial is one whose sliding mass still moves). A creeping column
+/// beyond a slower one is not part of the slide.
 fn slip_band(sim: &Simulation) -> ([f64; 2], [f64; 2], f64, Vec<BandPoint>) {
     let soil = &sim.soil;
     let dx = sim.spacing();
@@ -304,17 +305,20 @@ fn slip_band(sim: &Simulation) -> ([f64; 2], [f64; 2], f64, Vec<BandPoint>) {
         }
     }
     let speed = |i: usize| soil.velocity[i].norm();
-    let largest = top.values().map(|&i| speed(i)).fold(0.0, f64::max);
-    let sliding: Vec<[f64; 2]> = (top.values())
-        .filter(|&&i| speed(i) > SLIDING * largest)
-        .map(|&i| band[i].0)
-        .collect();
-    let end = |p: Option<&[f64; 2]>| p.copied().unwrap_or([f64::NAN; 2]);
+    let surface: Vec<usize> = top.into_values().collect();
+    let fastest =
+        (0..surface.len()).max_by(|&a, &b| speed(surface[a]).total_cmp(&speed(surface[b])));
+    let top_speed = fastest.map_or(0.0, |f| speed(surface[f]));
+    let sliding = |c: &usize| speed(surface[*c]) > SLIDING * top_speed;
+    let fastest = fastest.filter(sliding);
+    let end = |c: Option<usize>| c.map_or([f64::NAN; 2], |c| band[surface[c]].0);
+    let first = fastest.map(|f| (0..=f).rev().take_while(sliding).last().unwrap_or(f));
+    let last = fastest.map(|f| (f..surface.len()).take_while(sliding).last().unwrap_or(f));
     let scale = (soil.plastic_strain.iter().zip(&by_wall))
         .filter(|(_, &w)| !w)
         .map(|(&e, _)| e)
         .fold(0.0, f64::max);
-    (end(sliding.first()), end(sliding.last()), scale, band)
+    (end(first), end(last), scale, band)
 }
 
 #[cfg(test)]

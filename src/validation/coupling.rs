@@ -350,11 +350,16 @@ fn at_rest_figures(
         colours[2],
     ));
     for (c, (k, layer)) in layers.iter().enumerate() {
-        series.push(markers(
+        // the second run's crosses stay visible over the first's circles
+        let mut stress = markers(
             &format!("σ'_v/(γ' H), k = {k:e}"),
             flip(&layer.stress_rows),
             colours[c % 2],
-        ));
+        );
+        if c % 2 == 1 {
+            stress.style = SeriesStyle::Crosses;
+        }
+        series.push(stress);
     }
     section.line_figure(
         paths,
@@ -368,7 +373,7 @@ fn at_rest_figures(
         "The submerged layer free to move, at the end of its run: row means of the pore \
          pressure over γw D (the first run's) against the depth below the water's surface over \
          D, and of the vertical effective stress over γ' H against the depth below the sand's \
-         surface over H (circles); the hydrostatic and buoyant-weight closed forms are the \
+         surface over H (circles, crosses for the second conductivity); the hydrostatic and buoyant-weight closed forms are the \
          diagonal.",
     )?;
     let c = &columns[0];

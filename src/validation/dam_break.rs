@@ -442,6 +442,10 @@ fn martin_moyce_runs(
             style: SeriesStyle::Line,
         });
     }
+    // the measurements drawn over the runs
+    for s in [&mut series, &mut unshifted_series, &mut height_series] {
+        s.rotate_left(1);
+    }
     sec.line_figure(
         paths,
         "dam_break_martin_moyce_front.png",

@@ -193,6 +193,28 @@ pub struct Quoted {
     pub text: String,
 }
 
+/// The targets (throughput, wall time) with the issue that set each.
+pub const TARGETS: &str = "targets.csv";
+
+/// A target of [`TARGETS`].
+pub struct Target {
+    pub value: f64,
+    pub unit: String,
+    /// The issue (and item) that set it.
+    pub where_from: String,
+}
+
+impl Target {
+    /// Reads target `name`.
+    pub fn read(targets: &Table, name: &str) -> Result<Target, ValidationError> {
+        Ok(Target {
+            value: targets.value(name, "value")?,
+            unit: targets.text(name, "unit")?.to_string(),
+            where_from: targets.text(name, "where_from")?.to_string(),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
