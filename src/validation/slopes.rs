@@ -33,7 +33,7 @@ const SLOPES: [Slope; 4] = [
         expected_to_fail: true,
         figure_times: &[0.5, 1.0, 2.0],
         quick_end: 1.0,
-        quick_spacing: None,
+        quick_spacing: Some(0.05),
         srm_spacing: None,
     },
     Slope {
@@ -43,7 +43,7 @@ const SLOPES: [Slope; 4] = [
         expected_to_fail: true,
         figure_times: &[1.0, 2.0, 4.0, 8.0],
         quick_end: 3.0,
-        quick_spacing: None,
+        quick_spacing: Some(0.4),
         srm_spacing: Some((0.2, 0.4)),
     },
     Slope {
@@ -82,8 +82,8 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
          K0 = 1 − sin φ: a level-ground state, not in equilibrium near the face). A slope counts \
          as failed by the failure criterion of `src/stability/failure.rs`: the particles \
          displaced more than 5% of the face height that lie in or above one connected band of \
-         plastic strain (above 1%) carry more than 1% of its mass, at the end time. `--quick` runs slope 1 to 1 s, slope 2 to 3 s, and slope 3 and its 2:1 variant to \
-         6 s at 0.5 m spacing; the full run takes the stress-free start (the thesis's own) to \
+         plastic strain (above 1%) carry more than 1% of its mass, at the end time. `--quick` runs slope 1 to 1 s at 0.05 m spacing, slope 2 to 3 s at 0.4 m, and slope 3 \
+         and its 2:1 variant to 6 s at 0.5 m (each twice the thesis's spacing); the full run takes the stress-free start (the thesis's own) to \
          the thesis's end times and spacings and keeps the other two starts at the quick \
          settings (the three at full length would take about three times as long)."
             .into(),
