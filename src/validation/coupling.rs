@@ -24,21 +24,13 @@ const U0_TOLERANCE: f64 = 0.03;
 /// The isochrones compared.
 const ISOCHRONE_TV: [f64; 2] = [0.1, 0.5];
 /// The stiff column (the issue's): 0.25 m of soil at dx = 0.01 m under three layers of free
-/// water, k = 1e-5 m/s, run to just past T_v = 1 (4.555 s); its walls three layers thick and
-/// cut to 4 cm above the water (the case's are sized for its 1 m column: beyond the kernel's
-/// support they only cost time).
-const STIFF: [&str; 11] = [
+/// water, k = 1e-5 m/s.
+const STIFF: [&str; 5] = [
     "numerics.spacing=0.01",
     "soil.0.max=[0.2,0.25]",
     "water.0.max=[0.2,0.28]",
     "material.0.hydraulic_conductivity=1e-5",
-    "time.end=4.6",
-    "wall.0.min=[-0.03,-0.03]",
-    "wall.0.max=[0.23,0.0]",
-    "wall.1.min=[-0.03,0.0]",
-    "wall.1.max=[0.0,0.32]",
-    "wall.2.min=[0.2,0.0]",
-    "wall.2.max=[0.23,0.32]",
+    "time.end=5.0",
 ];
 /// The undrained limit: the column at k = 1e-7 m/s for 0.2 s.
 const UNDRAINED_K: f64 = 1e-7;
