@@ -212,6 +212,8 @@ fn the_checker_sees_an_upward_import_and_a_sibling_import() {
     assert_eq!(violations("fluid", 1, after_quote_char), ["fluid → run"]);
     let lifetime = "fn f<'a>(x: &'a str) -> &'a str { crate::bench::go(x) }\n";
     assert_eq!(violations("fluid", 1, lifetime), ["fluid → bench"]);
+    let other_chars = "let s = ('\\\\', '\\'', b'\"', \"crate::run\");\n";
+    assert!(violations("fluid", 1, other_chars).is_empty());
     assert!(violations("output", 1, "use crate::soil::invariants;\n").is_empty());
 }
 

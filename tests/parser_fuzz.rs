@@ -30,13 +30,8 @@ fn load(dir: &Path, text: &str) -> Result<bool, String> {
             let located = match &e {
                 CaseError::Syntax { line, column, .. } => *line >= 1 && *column >= 1,
                 CaseError::Read { .. } => false,
-                // a missing top-level table or an unknown one at the top is named in the
-                // reason (missing field `time`, unknown field `junk`)
-                other => {
-                    !other.key().is_empty()
-                        || message.contains("missing field `")
-                        || message.contains("unknown field `")
-                }
+                // an unknown table at the top is named in the reason (unknown field `junk`)
+                other => !other.key().is_empty() || message.contains("unknown field `"),
             };
             if located {
                 Ok(false)
