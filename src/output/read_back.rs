@@ -12,6 +12,15 @@ pub struct ReadError {
     pub reason: String,
 }
 
+impl ReadError {
+    fn new(dir: &Path, reason: String) -> Self {
+        ReadError {
+            dir: dir.to_path_buf(),
+            reason,
+        }
+    }
+}
+
 /// One particle set at one output time: positions and one point field.
 pub struct Frame {
     pub time: f64,
@@ -21,10 +30,7 @@ pub struct Frame {
 
 /// The `(time, file)` entries of set `name` in the one PVD file in `dir`.
 fn series(dir: &Path, name: &str) -> Result<Vec<(f64, PathBuf)>, ReadError> {
-    let fail = |reason: String| ReadError {
-        dir: dir.to_path_buf(),
-        reason,
-    };
+    let fail = |reason: String| ReadError::new(dir, reason);
     let pvds: Vec<PathBuf> = (std::fs::read_dir(dir).map_err(|e| fail(e.to_string()))?)
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "pvd"))
@@ -59,10 +65,7 @@ pub fn frame_near(
     field: &str,
     time: Option<f64>,
 ) -> Result<Frame, ReadError> {
-    let fail = |reason: String| ReadError {
-        dir: dir.to_path_buf(),
-        reason,
-    };
+    let fail = |reason: String| ReadError::new(dir, reason);
     let entries = series(dir, name)?;
     let distance = |t: f64| time.map_or(-t, |target| (t - target).abs());
     let (t, file) = (entries.iter())

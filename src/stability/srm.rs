@@ -304,16 +304,11 @@ fn slip_band(sim: &Simulation) -> ([f64; 2], [f64; 2], f64, Vec<BandPoint>) {
             *t = i;
         }
     }
-    let speed = |i: usize| soil.velocity[i].norm();
     let surface: Vec<usize> = top.into_values().collect();
-    let fastest =
-        (0..surface.len()).max_by(|&a, &b| speed(surface[a]).total_cmp(&speed(surface[b])));
-    let top_speed = fastest.map_or(0.0, |f| speed(surface[f]));
-    let sliding = |c: &usize| speed(surface[*c]) > SLIDING * top_speed;
-    let fastest = fastest.filter(sliding);
+    let speeds: Vec<f64> = surface.iter().map(|&i| soil.velocity[i].norm()).collect();
+    let run = sliding_run(&speeds);
     let end = |c: Option<usize>| c.map_or([f64::NAN; 2], |c| band[surface[c]].0);
-    let first = fastest.map(|f| (0..=f).rev().take_while(sliding).last().unwrap_or(f));
-    let last = fastest.map(|f| (f..surface.len()).take_while(sliding).last().unwrap_or(f));
+    let (first, last) = (run.map(|r| r.0), run.map(|r| r.1));
     let scale = (soil.plastic_strain.iter().zip(&by_wall))
         .filter(|(_, &w)| !w)
         .map(|(&e, _)| e)
@@ -321,9 +316,37 @@ fn slip_band(sim: &Simulation) -> ([f64; 2], [f64; 2], f64, Vec<BandPoint>) {
     (end(first), end(last), scale, band)
 }
 
+/// The first and last index of the unbroken run of `speeds` above [`SLIDING`] of the fastest
+/// finite one, around it; `None` when nothing moves (non-finite speeds never slide).
+fn sliding_run(speeds: &[f64]) -> Option<(usize, usize)> {
+    let finite = |c: &usize| speeds[*c].is_finite();
+    let fastest = (0..speeds.len())
+        .filter(finite)
+        .max_by(|&a, &b| speeds[a].total_cmp(&speeds[b]))?;
+    let sliding = |c: &usize| finite(c) && speeds[*c] > SLIDING * speeds[fastest];
+    sliding(&fastest).then(|| {
+        let first = (0..fastest).rev().take_while(sliding).last();
+        let last = (fastest + 1..speeds.len()).take_while(sliding).last();
+        (first.unwrap_or(fastest), last.unwrap_or(fastest))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_slide_is_the_unbroken_run_of_fast_columns_around_the_fastest() {
+        assert_eq!(sliding_run(&[0.0, 1.0, 0.2, 0.9]), Some((1, 1)));
+        assert_eq!(sliding_run(&[0.6, 0.7, 1.0, 0.8, 0.1]), Some((0, 3)));
+        assert_eq!(sliding_run(&[0.1, 0.9, 1.0]), Some((1, 2)));
+        assert_eq!(sliding_run(&[0.0, 0.0]), None);
+        assert_eq!(sliding_run(&[]), None);
+        assert_eq!(
+            sliding_run(&[f64::NAN, 0.8, 1.0, f64::NAN, 0.9]),
+            Some((1, 2))
+        );
+    }
 
     fn yield_match_of(scene: &Scene) -> YieldMatch {
         match &scene.case.material[0] {

@@ -138,7 +138,8 @@ pub fn run(names: &[String], quick: bool, paths: &Paths) -> Result<PathBuf, Vali
         return Err(ValidationError::Unknown(other.to_string()));
     }
     let code = stamp::Stamp::now(&paths.root);
-    let (mut outcome, every, all_started) = (Ok(()), wanted == NAMES, std::time::Instant::now());
+    let every = NAMES.iter().all(|n| wanted.contains(n));
+    let (mut outcome, all_started) = (Ok(()), std::time::Instant::now());
     for name in wanted {
         let started = std::time::Instant::now();
         let section = match name {
@@ -159,9 +160,10 @@ pub fn run(names: &[String], quick: bool, paths: &Paths) -> Result<PathBuf, Vali
         }
     }
     if every && quick && outcome.is_ok() {
-        let target = Target::read(&paths.reference(TARGETS)?, QUICK_BUDGET)?;
         let wall_s = all_started.elapsed().as_secs_f64();
-        eprintln!("{}", budget_text("validate all --quick", wall_s, &target));
+        outcome = (paths.reference(TARGETS))
+            .and_then(|t| Target::read(&t, QUICK_BUDGET))
+            .map(|target| eprintln!("{}", budget_text("validate all --quick", wall_s, &target)));
     }
     // the report is assembled from what is there even when a section failed
     let report = assemble_report(paths);

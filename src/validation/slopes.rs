@@ -18,8 +18,8 @@ struct Slope {
     /// Output times drawn for the stress-free run.
     figure_times: &'static [f64],
     quick_end: f64,
-    /// Spacing of the `--quick` run (the case's own when `None`).
-    quick_spacing: Option<f64>,
+    /// Spacing of the `--quick` run.
+    quick_spacing: f64,
     /// Spacing of the strength reduction (full, quick); `None` where a circular-slip factor
     /// means nothing (slope 1: c = 0 with a face steeper than φ).
     srm_spacing: Option<(f64, f64)>,
@@ -33,7 +33,7 @@ const SLOPES: [Slope; 4] = [
         expected_to_fail: true,
         figure_times: &[0.5, 1.0, 2.0],
         quick_end: 1.0,
-        quick_spacing: Some(0.05),
+        quick_spacing: 0.05,
         srm_spacing: None,
     },
     Slope {
@@ -43,7 +43,7 @@ const SLOPES: [Slope; 4] = [
         expected_to_fail: true,
         figure_times: &[1.0, 2.0, 4.0, 8.0],
         quick_end: 3.0,
-        quick_spacing: Some(0.4),
+        quick_spacing: 0.4,
         srm_spacing: Some((0.2, 0.4)),
     },
     Slope {
@@ -53,7 +53,7 @@ const SLOPES: [Slope; 4] = [
         expected_to_fail: true,
         figure_times: &[2.0, 4.0, 6.0, 10.0, 20.0, 60.0],
         quick_end: 6.0,
-        quick_spacing: Some(0.5),
+        quick_spacing: 0.5,
         srm_spacing: Some((0.25, 0.5)),
     },
     Slope {
@@ -63,7 +63,7 @@ const SLOPES: [Slope; 4] = [
         expected_to_fail: false,
         figure_times: &[6.0, 60.0],
         quick_end: 6.0,
-        quick_spacing: Some(0.5),
+        quick_spacing: 0.5,
         srm_spacing: Some((0.25, 0.5)),
     },
 ];
@@ -111,9 +111,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
             // and spacing; the comparison of starts stays at the quick settings
             if quick || start != "stress_free" {
                 overrides.push(format!("time.end={}", slope.quick_end));
-                if let Some(dx) = slope.quick_spacing {
-                    overrides.push(format!("numerics.spacing={dx}"));
-                }
+                overrides.push(format!("numerics.spacing={}", slope.quick_spacing));
             }
             let run_error = |e: String| ValidationError::run(slope.case, e);
             let scene = Scene::load(&paths.case(slope.case), &overrides)
