@@ -127,6 +127,8 @@ const FONT: &str = "sans-serif";
 const TITLE_SIZE: u32 = 26;
 /// Smallest font size a title is shrunk to.
 const MIN_TITLE_SIZE: u32 = 10;
+/// Smallest font size of a colour bar's label (px).
+const MIN_LABEL_SIZE: u32 = 10;
 const DESC_SIZE: u32 = 20;
 const TICK_SIZE: u32 = 16;
 const LEGEND_SIZE: u32 = 18;
@@ -705,11 +707,12 @@ fn colour_bar(root: &Area, area: &Area, range: Range<f64>, label: &str) -> Resul
     root.draw(&Rectangle::new(outline, BLACK.stroke_width(1)))?;
     // the label runs along the bar: as large as fits its height, and never up into the title
     let room = (ys.end - ys.start).max(0) as u32;
-    let mut size = DESC_SIZE;
-    while size > MIN_TITLE_SIZE && text_width(label, size)? > room {
+    let (mut size, mut width) = (DESC_SIZE, text_width(label, DESC_SIZE)?);
+    while size > MIN_LABEL_SIZE && width > room {
         size -= 1;
+        width = text_width(label, size)?;
     }
-    let half = text_width(label, size)? as i32 / 2;
+    let half = width as i32 / 2;
     let style = font(size)
         .transform(FontTransform::Rotate270)
         .pos(Pos::new(HPos::Center, VPos::Top));
