@@ -11,7 +11,9 @@
 //!   to the wall would under-read its strain rate (and carry too little load).
 //! - Stress: each wall particle takes the Shepard average of the stress of the soil around it,
 //!   σ_b = Σ_a σ_a W_ab / Σ_a W_ab (zero if no soil is near), the "wall stress taken from the
-//!   neighbouring soil" of Bui et al. (2008). A free-slip wall is a plane of symmetry, so it
+//!   neighbouring soil" of Bui et al. (2008), where the soil is beside it: a wall particle above
+//!   the soil's surface (along the wall, against gravity) has no soil at its mirror image and
+//!   carries none ([`beside_soil`]). A free-slip wall is a plane of symmetry, so it
 //!   carries the mirror image of that stress, R σ_b R with R = I − 2 n nᵀ: the shear stress
 //!   along the wall changes sign and the wall exerts no tangential traction. A no-slip wall keeps
 //!   the copy and transmits shear. The normal stress also carries the weight of the soil between
@@ -104,13 +106,14 @@ pub fn extrapolate_wall_velocity<const D: usize>(
 }
 
 /// Refreshes every wall particle's stress from the soil within its kernel support
-/// (`water_density`: the pore water's, for the buoyant weight of wet soil).
+/// (`water_density`: the pore water's, for the buoyant weight of wet soil; `dx` the spacing).
 pub fn extrapolate_wall_stress<const D: usize>(
     walls: &mut WallSet<D>,
     soil: &SoilSet<D>,
     wall_to_soil: &NeighbourList,
     kernel: &Kernel<D>,
     (gravity, water_density): (&SVector<f64, D>, f64),
+    dx: f64,
 ) {
     let mut stress = std::mem::take(&mut walls.stress);
     let (positions, normals) = (&walls.position, &walls.normal);
@@ -137,6 +140,13 @@ pub fn extrapolate_wall_stress<const D: usize>(
             sigma
         },
     );
+    if let Some(up) = (-gravity).try_normalize(0.0) {
+        let share = |b: usize| beside_soil(walls, b, soil, wall_to_soil, &up, dx);
+        stress
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(b, sigma)| *sigma *= share(b));
+    }
     for ((sigma, n), slip) in stress.iter_mut().zip(&walls.normal).zip(&walls.slip) {
         if *slip == Slip::FreeSlip {
             let mut n3 = nalgebra::Vector3::zeros();
@@ -146,6 +156,33 @@ pub fn extrapolate_wall_stress<const D: usize>(
         }
     }
     walls.stress = stress;
+}
+
+/// The share of the soil's stress that wall particle `b` carries: 1 up to half a spacing above
+/// the highest soil particle in front of its face (measured along the wall, against gravity),
+/// falling to 0 one spacing above it; 1 on a floor or a lid (no direction along the wall goes
+/// up). Above the soil's surface a wall particle has no soil at its mirror image; with the
+/// Shepard mean alone it copies the top rows' stress and loads them like an overburden
+/// (measured: a 0.2 m wide saturated column under a 50 kPa surface load lost 0.058 of the load
+/// from its floor to its side walls, and its pore pressure read 1.06 times the load).
+fn beside_soil<const D: usize>(
+    walls: &WallSet<D>,
+    b: usize,
+    soil: &SoilSet<D>,
+    wall_to_soil: &NeighbourList,
+    up: &SVector<f64, D>,
+    dx: f64,
+) -> f64 {
+    let n = &walls.normal[b];
+    let Some(along) = (up - n * up.dot(n)).try_normalize(1e-9) else {
+        return 1.0;
+    };
+    let highest = (wall_to_soil.of(b).iter())
+        .map(|&a| &soil.position[a as usize])
+        .filter(|x| walls.distance_in_front(b, x) > 0.0)
+        .map(|x| (x - walls.position[b]).dot(&along))
+        .fold(f64::NEG_INFINITY, f64::max);
+    (2.0 + 2.0 * highest / dx).clamp(0.0, 1.0)
 }
 
 #[cfg(test)]
@@ -184,7 +221,7 @@ mod tests {
             false,
         );
         let g = Vector2::new(0.0, -9.81);
-        extrapolate_wall_stress(&mut walls, &soil, &near, &kernel, (&g, 1000.0));
+        extrapolate_wall_stress(&mut walls, &soil, &near, &kernel, (&g, 1000.0), dx);
         walls.stress[0][(1, 1)]
     }
 
@@ -201,5 +238,65 @@ mod tests {
                 "S_r {s_r}: {sigma} vs {expected}"
             );
         }
+    }
+
+    /// A free-slip side wall beside a block of uniformly compressed soil (σ_yy = −50 kPa) that
+    /// it overtops: its particles beside the soil carry the soil's σ_yy, those one spacing and
+    /// more above the soil's top row none (the Shepard mean alone gave them −50 kPa too).
+    #[test]
+    fn a_side_wall_carries_no_soil_stress_above_the_soil() {
+        let dx = 0.02;
+        let mut soil = SoilSet::<2>::default();
+        for i in 0..5 {
+            for j in 0..5 {
+                soil.position
+                    .push(Vector2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx));
+                let mut sigma = Matrix3::zeros();
+                sigma[(1, 1)] = -5e4;
+                soil.stress.push(sigma);
+                soil.density.push(2000.0);
+                soil.grain_density.push(2650.0);
+                soil.saturation.push(0.0);
+            }
+        }
+        let mut walls = WallSet::<2>::default();
+        for i in 0..2 {
+            for j in 0..9 {
+                walls
+                    .position
+                    .push(Vector2::new(-(i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx));
+                walls.normal.push(Vector2::new(1.0, 0.0));
+                walls.face_distance.push((i as f64 + 0.5) * dx);
+                walls.slip.push(Slip::FreeSlip);
+                walls.stress.push(Matrix3::zeros());
+            }
+        }
+        let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);
+        let grid = CellGrid::new(&soil.position, kernel.support());
+        let near = NeighbourList::build(
+            &walls.position,
+            &grid,
+            &soil.position,
+            kernel.support(),
+            false,
+        );
+        let g = Vector2::new(0.0, -9.81);
+        extrapolate_wall_stress(&mut walls, &soil, &near, &kernel, (&g, 1000.0), dx);
+        for b in 0..walls.len() {
+            let (y, sigma) = (walls.position[b].y, walls.stress[b][(1, 1)]);
+            let beside = y < 5.0 * dx;
+            let above = y > 5.4 * dx && near.of(b).iter().len() > 0;
+            if beside && !near.of(b).is_empty() {
+                assert!(
+                    (sigma / -5e4 - 1.0).abs() < 1e-12,
+                    "beside at y {y}: {sigma}"
+                );
+            }
+            if above {
+                assert_eq!(sigma, 0.0, "above at y {y}");
+            }
+        }
+        // the check sees something: some wall particle above the soil has soil in its support
+        assert!((0..walls.len()).any(|b| walls.position[b].y > 5.4 * dx && !near.of(b).is_empty()));
     }
 }

@@ -619,6 +619,7 @@ impl Simulation {
             &self.wall_soil,
             &self.kernel,
             (&g, self.scene.case.water_material.density),
+            self.scene.spacing(),
         );
         stage.momentum_sweep(&self.soil, &self.walls, &nb, &g, self.damping);
         let t3 = Instant::now();
