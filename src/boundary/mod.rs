@@ -192,6 +192,23 @@ mod tests {
     use crate::neighbours::CellGrid;
     use nalgebra::Vector2;
 
+    /// Extrapolates the soil's stress onto `walls` under g = 9.81 m/s² down (cubic spline,
+    /// h = 1.2 dx); the walls' soil neighbours.
+    fn extrapolate(walls: &mut WallSet<2>, soil: &SoilSet<2>, dx: f64) -> NeighbourList {
+        let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);
+        let grid = CellGrid::new(&soil.position, kernel.support());
+        let near = NeighbourList::build(
+            &walls.position,
+            &grid,
+            &soil.position,
+            kernel.support(),
+            false,
+        );
+        let g = Vector2::new(0.0, -9.81);
+        extrapolate_wall_stress(walls, soil, &near, &kernel, (&g, 1000.0), dx);
+        near
+    }
+
     /// σ_yy of a free-slip floor particle dx below one soil particle at rest with no stress of
     /// its own, for the soil's degree of saturation `s_r` (n = 0.4, ρs = 2650 kg/m³).
     fn floor_stress(s_r: f64) -> f64 {
@@ -207,21 +224,12 @@ mod tests {
         let mut walls = WallSet::<2> {
             position: vec![Vector2::new(0.0, -0.5 * dx)],
             normal: vec![Vector2::new(0.0, 1.0)],
+            face_distance: vec![0.5 * dx],
             slip: vec![Slip::FreeSlip],
             stress: vec![Matrix3::zeros()],
             ..Default::default()
         };
-        let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);
-        let grid = CellGrid::new(&soil.position, kernel.support());
-        let near = NeighbourList::build(
-            &walls.position,
-            &grid,
-            &soil.position,
-            kernel.support(),
-            false,
-        );
-        let g = Vector2::new(0.0, -9.81);
-        extrapolate_wall_stress(&mut walls, &soil, &near, &kernel, (&g, 1000.0), dx);
+        extrapolate(&mut walls, &soil, dx);
         walls.stress[0][(1, 1)]
     }
 
@@ -271,21 +279,11 @@ mod tests {
                 walls.stress.push(Matrix3::zeros());
             }
         }
-        let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);
-        let grid = CellGrid::new(&soil.position, kernel.support());
-        let near = NeighbourList::build(
-            &walls.position,
-            &grid,
-            &soil.position,
-            kernel.support(),
-            false,
-        );
-        let g = Vector2::new(0.0, -9.81);
-        extrapolate_wall_stress(&mut walls, &soil, &near, &kernel, (&g, 1000.0), dx);
+        let near = extrapolate(&mut walls, &soil, dx);
         for b in 0..walls.len() {
             let (y, sigma) = (walls.position[b].y, walls.stress[b][(1, 1)]);
             let beside = y < 5.0 * dx;
-            let above = y > 5.4 * dx && near.of(b).iter().len() > 0;
+            let above = y > 5.4 * dx && !near.of(b).is_empty();
             if beside && !near.of(b).is_empty() {
                 assert!(
                     (sigma / -5e4 - 1.0).abs() < 1e-12,
