@@ -580,3 +580,41 @@ fn dry_sand_under_a_pond_is_not_saturated_by_the_water_beyond_its_face() {
         "the top row under the pond reads S_r {wettest}"
     );
 }
+
+/// A soil velocity alternating row by row (±1 mm/s) in the saturated Terzaghi column at
+/// k = 1e-7 m/s: the projection sees the skeleton only through its mean at the water, where
+/// the rows mostly cancel, so only the deviation drag can stop it; without it 0.97 of the mode is
+/// left after one step, with it 0.03 (measured).
+#[test]
+fn the_drag_stops_an_odd_even_soil_motion_that_the_projection_cannot_see() {
+    let sets = [
+        "material.0.hydraulic_conductivity=1e-7",
+        "load.0.pressure=0",
+    ];
+    let mut sim = Simulation::new(common::shipped("terzaghi_consolidation", &sets)).unwrap();
+    let dx = sim.spacing();
+    let sign = |y: f64| {
+        if (y / dx - 0.5).round() as i64 % 2 == 0 {
+            1.0
+        } else {
+            -1.0
+        }
+    };
+    for s in 0..sim.soil.len() {
+        sim.soil.velocity[s].y = 1e-3 * sign(sim.soil.position[s].y);
+    }
+    let amplitude = |sim: &Simulation| {
+        let s = &sim.soil;
+        (0..s.len())
+            .map(|i| sign(s.position[i].y) * s.velocity[i].y * s.mass[i])
+            .sum::<f64>()
+            / s.mass.iter().sum::<f64>()
+    };
+    let before = amplitude(&sim);
+    sim.step(f64::INFINITY).unwrap();
+    let left = amplitude(&sim) / before;
+    assert!(
+        left.abs() < 0.1,
+        "{left} of the odd-even motion left after one step"
+    );
+}

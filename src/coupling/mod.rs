@@ -34,6 +34,11 @@
 //! buoyancy) and the drag, implicitly, while its own momentum carries the effective stress σ'
 //! alone.
 //!
+//! Before the projection, the drag also acts on each soil particle's deviation from the
+//! skeleton's mean at the water around it ([`Coupling::deviation_drag`]): the projection sees
+//! the skeleton only through that mean, so a short wave of the soil (an odd–even row mode)
+//! would escape both the pore pressure and the drag. Conservative, implicit per water particle.
+//!
 //! After the projection each soil particle also gets its pore pressure (the kernel mean of the
 //! water's) and its degree of saturation S_r (the pore water's kernel sum over the porous
 //! soil's, [`Coupling::wet_shares`]), which sets the weight a floor's wall stress carries
@@ -144,13 +149,14 @@ impl Coupling {
 
     /// Sets every water particle's porosity and the skeleton around it ([`Skeleton`]) from the
     /// porous soil (and the walls' solid fraction) at their current positions; the soil's
-    /// velocities are its predicted ones, at `time`.
+    /// velocities are its predicted ones, at `time`, and take the deviation drag over the step
+    /// `dt` here ([`Coupling::deviation_drag`]).
     pub fn update(
         &mut self,
         water: &mut FluidSet<2>,
-        soil: &SoilSet<2>,
+        soil: &mut SoilSet<2>,
         walls: &WallSet<2>,
-        time: f64,
+        (time, dt): (f64, f64),
     ) {
         let t0 = std::time::Instant::now();
         let radius = self.kernel.support();
@@ -196,7 +202,55 @@ impl Coupling {
             }
         }
         (self.wet_share, self.saturation) = self.wet_shares(soil, walls, &soil_grid);
+        self.deviation_drag(soil, dt, time);
         self.seconds += t0.elapsed().as_secs_f64();
+    }
+
+    /// The drag on each soil particle's deviation from the skeleton's mean at the water around
+    /// it, the part of the pairwise drag that the projection (which sees the skeleton only
+    /// through that mean) cannot. Water particle i is a node with the skeleton mass
+    /// m_i = Σ_s g_is, g_is = m_s ω_s W_is / Σ_i' W_i's (ω_s the wet share), and mean velocity
+    /// ū_i = Σ_s g_is v_s / m_i; the pair drag B_i dx² (g_is/m_i)(ū_i − v_s), implicit per node
+    /// over `dt`, gives Δv_s = Σ_i θ_i (g_is/m_s)(ū_i − v_s), θ_i = β_i/(1 + β_i),
+    /// β_i = B_i dx² Δt/m_i (dx² the lattice cell, the water's volume inside the soil). Each
+    /// node's share of the momentum change sums to zero, and no velocity overshoots its nodes'
+    /// means. The target ū_i counts only the moving soil: soil beside held soil is not dragged
+    /// towards it. An odd–even (row by row) soil velocity in the Terzaghi column (dx 0.02 m,
+    /// k = 1e-7 m/s), nearly invisible to the projection, keeps 0.03 of itself after one step
+    /// (0.97 without). The skeleton's velocity at the water ([`Skeleton::velocity`]) follows.
+    fn deviation_drag(&mut self, soil: &mut SoilSet<2>, dt: f64, time: f64) {
+        let nw = self.skeleton.drag.len();
+        let porous = |s: usize| self.pores[soil.material[s] as usize].is_some();
+        let share: Vec<f64> = (0..soil.len())
+            .map(|s| {
+                let total: f64 = self.water_of_soil[s].iter().map(|&(_, w)| w).sum();
+                let moving = porous(s) && soil.held_until[s] <= time;
+                if moving && total > 0.0 {
+                    self.wet_share[s] * soil.mass[s] / total
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let drag_dt = |i: usize| self.skeleton.drag[i] * self.cell * dt;
+        let soil_state = (&soil.mass[..], &soil.velocity[..]);
+        let dv = relaxed_deviations(&self.water_of_soil, &share, soil_state, drag_dt, nw);
+        // the skeleton's mean at the water (`skeleton_at`'s weights) follows the soil's change
+        let (mut change, mut weight) = (vec![Vector2::zeros(); nw], vec![0.0; nw]);
+        for (s, near) in self.water_of_soil.iter().enumerate() {
+            soil.velocity[s] += dv[s];
+            if porous(s) {
+                for &(i, w) in near {
+                    change[i as usize] += dv[s] * w;
+                    weight[i as usize] += w;
+                }
+            }
+        }
+        for i in 0..nw {
+            if weight[i] > 0.0 && self.skeleton.solid_density[i].is_finite() {
+                self.skeleton.velocity[i] += change[i] / weight[i];
+            }
+        }
     }
 
     /// The share of each soil particle's support filled with porous soil that is in water,
@@ -369,6 +423,42 @@ impl Coupling {
     }
 }
 
+/// The velocity change of each soil particle s from the implicit deviation drag (see
+/// [`Coupling::deviation_drag`]): `pairs[s]` its water nodes (i, W_is), g_is = W_is `share[s]`,
+/// `drag_dt(i)` = B_i dx² Δt; Σ_s m_s Δv_s = 0 at every node.
+fn relaxed_deviations(
+    pairs: &[Vec<(u32, f64)>],
+    share: &[f64],
+    (mass_s, velocity): (&[f64], &[Vector2<f64>]),
+    drag_dt: impl Fn(usize) -> f64,
+    nodes: usize,
+) -> Vec<Vector2<f64>> {
+    let (mut mass, mut momentum) = (vec![0.0; nodes], vec![Vector2::zeros(); nodes]);
+    for (s, near) in pairs.iter().enumerate() {
+        for &(i, w) in near {
+            mass[i as usize] += w * share[s];
+            momentum[i as usize] += velocity[s] * (w * share[s]);
+        }
+    }
+    let theta: Vec<f64> = (0..nodes)
+        .map(|i| match mass[i] > 0.0 {
+            true => drag_dt(i) / (mass[i] + drag_dt(i)),
+            false => 0.0,
+        })
+        .collect();
+    (pairs.iter().enumerate())
+        .map(|(s, near)| {
+            let mut dv = Vector2::zeros();
+            for &(i, w) in near.iter().filter(|&&(i, _)| mass[i as usize] > 0.0) {
+                let i = i as usize;
+                let mean = momentum[i] / mass[i];
+                dv += (mean - velocity[s]) * (theta[i] * w * share[s] / mass_s[s]);
+            }
+            dv
+        })
+        .collect()
+}
+
 /// A no-slip side wall particle (any wall whose normal is not straight up, against gravity
 /// `g`) within the support of saturated soil that is not held for the whole run (`end`), if
 /// there is one: such a wall is refused for now. Measured on the submerged layer (elastic sand,
@@ -413,6 +503,49 @@ pub fn kozeny_carman(k0: f64, n0: f64, n: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each soil particle's water nodes and weights.
+    type Pairs = Vec<Vec<(u32, f64)>>;
+
+    /// Five soil particles of unequal masses over three water nodes (made-up weights): the
+    /// pairs, the shares m_s/Σ_i W_is and the masses.
+    fn deviation_case() -> (Pairs, Vec<f64>, Vec<f64>) {
+        let pairs = vec![
+            vec![(0, 0.9), (1, 0.2)],
+            vec![(0, 0.4), (1, 0.7), (2, 0.1)],
+            vec![(1, 0.5), (2, 0.8)],
+            vec![(2, 0.6)],
+            vec![(0, 0.3), (2, 0.3)],
+        ];
+        let mass = vec![1.0, 2.0, 1.5, 0.7, 1.2];
+        let share = (pairs.iter().zip(&mass))
+            .map(|(p, m)| m / p.iter().map(|&(_, w)| w).sum::<f64>())
+            .collect();
+        (pairs, share, mass)
+    }
+
+    #[test]
+    fn the_deviation_drag_conserves_momentum_and_leaves_a_uniform_motion_alone() {
+        let (pairs, share, mass) = deviation_case();
+        let velocity: Vec<Vector2<f64>> = (0..5)
+            .map(|s| Vector2::new((s as f64 * 1.7).sin(), (s as f64 * 0.9).cos()))
+            .collect();
+        for drag_dt in [1e-3, 1.0, 1e6] {
+            let dv = relaxed_deviations(&pairs, &share, (&mass, &velocity), |_| drag_dt, 3);
+            let net: Vector2<f64> = (0..5).map(|s| dv[s] * mass[s]).sum();
+            let scale: f64 = (0..5).map(|s| dv[s].norm() * mass[s]).sum();
+            assert!(net.norm() <= 1e-12 * scale, "net {net} of {scale}");
+            assert!(scale > 0.0);
+        }
+        let uniform = vec![Vector2::new(0.3, -0.2); 5];
+        let dv = relaxed_deviations(&pairs, &share, (&mass, &uniform), |_| 1.0, 3);
+        assert!(dv.iter().all(|d| d.norm() < 1e-15));
+        // one node, stiff drag: every particle takes the node's mean velocity
+        let one = vec![vec![(0, 1.0)]; 2];
+        let two = vec![Vector2::new(1.0, 0.0), Vector2::new(-1.0, 0.0)];
+        let dv = relaxed_deviations(&one, &[1.0, 1.0], (&[1.0, 1.0], &two), |_| 1e12, 1);
+        assert!((two[0] + dv[0]).norm() < 1e-9 && (two[1] + dv[1]).norm() < 1e-9);
+    }
 
     #[test]
     fn kozeny_carman_gives_k0_at_n0_and_grows_with_porosity() {

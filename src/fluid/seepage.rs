@@ -62,7 +62,8 @@ pub struct Skeleton {
     /// (1 − n) ρs of the grains around the particle (kg/m³); infinite where the soil is held
     /// in place, 0 in free water.
     pub solid_density: Vec<f64>,
-    /// The skeleton's predicted velocity v_s* at the particle (0 where held).
+    /// The skeleton's predicted velocity v_s* at the particle, after the deviation drag (0
+    /// where held).
     pub velocity: Vec<Vector2<f64>>,
     /// In the soil: the solid fraction the particle sees, 1 − n, is at least half that of the
     /// soil around it (1 − n0); false in free water, also beside a soil face.

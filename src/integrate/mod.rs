@@ -574,7 +574,12 @@ impl Simulation {
         let stable = fluid.stable_dt(&self.water, cfl, g.norm());
         let walls_for_water = self.water_walls.as_ref().unwrap_or(&self.walls);
         if let Some(coupling) = self.coupling.as_mut() {
-            coupling.update(&mut self.water, &self.soil, walls_for_water, self.time);
+            coupling.update(
+                &mut self.water,
+                &mut self.soil,
+                walls_for_water,
+                (self.time, dt),
+            );
         }
         let skeleton = self.coupling.as_ref().map(|c| &c.skeleton);
         fluid
