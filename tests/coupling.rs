@@ -379,6 +379,41 @@ fn terzaghi_column_takes_the_load_in_its_pore_water_at_the_soils_time_step() {
     );
 }
 
+/// The Terzaghi column at k = 1e-7 m/s for 0.2 s, where the drainage length √(c_v t) is a
+/// quarter of a spacing: the top's settlement stays below that of two spacings drained,
+/// 2 dx Δσ/E_oed (the kernel's width 2h = 2.4 dx sets the boundary layer a particle method
+/// can resolve). Measured 0.133 mm against the bound's 0.149 mm; with the velocity correction
+/// taking the pore water's pressure at full weight in the free water beside the soil (no pair
+/// mobility, `FluidStage::pair_difference`) it drained 0.177 mm, 2.4 dx.
+#[test]
+fn an_undrained_column_drains_no_more_than_two_rows_below_its_face() {
+    let set = "material.0.hydraulic_conductivity=1e-7";
+    let mut sim = Simulation::new(common::shipped("terzaghi_consolidation", &[set])).unwrap();
+    let dx = sim.spacing();
+    assert!(sim.advance_to(0.2).is_ok(), "the column stopped");
+    let s = &sim.soil;
+    let top = (s.initial_position.iter().map(|x| x.y)).fold(f64::MIN, f64::max);
+    let row: Vec<usize> = (0..s.len())
+        .filter(|&i| (s.initial_position[i].y - top).abs() < 0.25 * dx)
+        .collect();
+    let settlement = (row.iter())
+        .map(|&i| s.initial_position[i].y - s.position[i].y)
+        .sum::<f64>()
+        / row.len() as f64;
+    // E_oed = E (1 − ν)/((1 + ν)(1 − 2ν)) of the case's clay, Δσ its 50 kPa load
+    let e_oed = 1e7 * 0.7 / (1.3 * 0.4);
+    let bound = 2.0 * dx * 5e4 / e_oed;
+    println!(
+        "undrained settlement {:.4} mm (bound {:.4} mm)",
+        1e3 * settlement,
+        1e3 * bound
+    );
+    assert!(
+        settlement > 0.0 && settlement < bound,
+        "settlement {settlement} m, bound {bound} m"
+    );
+}
+
 /// A phreatic surface seeds pore water on the porous cells below it only, and the geostatic
 /// start gives the skeleton its dry weight above the surface and its buoyant weight below
 /// (the sand of `submerged_layer` with no free water, the surface at half its depth; with the

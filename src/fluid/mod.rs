@@ -1052,22 +1052,48 @@ impl FluidStage {
         self.max_acceleration = amax;
     }
 
+    /// The pressure difference p_j − p_i of water neighbour j as particle i's velocity
+    /// correction takes it: where the pair's mobility M_ij (the harmonic mean, as in the
+    /// pressure equation) differs from M_i, the part beyond hydrostatic is weighted by
+    /// M_ij/M_i, (M_ij/M_i)[(p_j − p_i) + ρ0 g·x_ij] − ρ0 g·x_ij, so that the correction's flux
+    /// M_i ∇p is the one the pressure equation's pair terms assumed (the multi-phase form of
+    /// Hu & Adams 2007, J. Comput. Phys. 227:264, there with the pair's density). Free water
+    /// beside fine soil then does not feel the steep pore pressure a kernel width into the
+    /// soil as its own gradient.
+    fn pair_difference(
+        &self,
+        step: &StepData,
+        p: &[f64],
+        i: usize,
+        j: usize,
+        pk: &PairKernel,
+    ) -> f64 {
+        let (m_i, m_j) = (step.response[i].mobility, step.response[j].mobility);
+        let difference = p[j] - p[i];
+        if m_i == m_j {
+            return difference;
+        }
+        let hydrostatic = pk.x_ij.dot(&step.g) * self.rest_density;
+        (difference + hydrostatic) * (seepage::harmonic_mean(m_i, m_j) / m_i) - hydrostatic
+    }
+
     /// ∇p_i = L_i Σ_j V_j (p_j − p_i) ∇_i W_ij (the difference form with the Bonet & Lok
-    /// correction; a wall neighbour's p_j is the hydrostatic mirror of p_i), plus the walls'
-    /// push-back 2 p_i ∇C_i where particle i takes it.
+    /// correction, each water pair's difference as [`Self::pair_difference`] gives it; a wall
+    /// neighbour's p_j is the hydrostatic mirror of p_i), plus the walls' push-back 2 p_i ∇C_i
+    /// where particle i takes it.
     fn pressure_gradient(&self, step: &StepData, node_pressure: &[f64], i: usize) -> Vector2<f64> {
         let (nw, vol, rho0) = (step.hood.n_water, &step.hood.volume, self.rest_density);
         let geo = &step.hood.geometry[i];
         let mut grad_p = Vector2::zeros();
         let p_i = node_pressure[i];
         for (j, pk) in step.hood.row(i) {
-            let p_j = if j < nw {
-                node_pressure[j]
+            let difference = if j < nw {
+                self.pair_difference(step, node_pressure, i, j, pk)
             } else {
                 // the wall as the hydrostatic mirror of particle i (Neumann condition)
-                walls::hydrostatic_mirror(p_i, rho0, &step.g, &pk.x_ij)
+                walls::hydrostatic_mirror(p_i, rho0, &step.g, &pk.x_ij) - p_i
             };
-            grad_p += pk.grad * (vol[j] * (p_j - p_i));
+            grad_p += pk.grad * (vol[j] * difference);
         }
         let mut grad_p = geo.correction * grad_p;
         let in_soil = step.response[i].flux_w < 1.0;
@@ -1105,7 +1131,7 @@ impl FluidStage {
         let (nw, vol) = (step.hood.n_water, &step.hood.volume);
         let (mut sum, mut m) = (Vector2::zeros(), Matrix2::zeros());
         for (j, pk) in step.hood.row(i).filter(|&(j, _)| j < nw) {
-            sum += pk.grad * (vol[j] * (node_pressure[j] - node_pressure[i]));
+            sum += pk.grad * (vol[j] * self.pair_difference(step, node_pressure, i, j, pk));
             m -= pk.x_ij * pk.grad.transpose() * vol[j];
         }
         let inverse = m.try_inverse().filter(|_| m.determinant() > 0.1)?;

@@ -45,7 +45,12 @@
 //! four steps); and the PPE's density term is weighted by ρw M_i/Δt (n/(1 + β) in held soil), so
 //! that a volume error of the pore water asks for the pressure it would in free water
 //! (unweighted, an error of 1e-5 at k = 1e-6 m/s asked for ~800 Pa). In free water both are the
-//! usual terms. Pore water, like free water, takes the density term only in the interior (no
+//! usual terms. The velocity correction takes each pair's pressure difference beyond
+//! hydrostatic with the same pair mobility, weighted M_ij/M_i (`FluidStage::pair_difference`):
+//! free water beside fine soil then does not take the pore water's steep excess pressure a
+//! kernel width into the soil as its own gradient (the undrained Terzaghi column drained
+//! 0.177 mm in 0.2 s at full weight, 0.133 mm so, `tests/coupling.rs`). Pore water, like free
+//! water, takes the density term only in the interior (no
 //! free-surface particle within 2h): beside a free surface in the soil (a water table, a
 //! seepage face) the volume fractions' kernel sum is cut by the surface, not wrong, and the
 //! term kept pulling (measured on a sand layer with a water

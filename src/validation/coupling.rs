@@ -135,6 +135,8 @@ fn isochrone(sim: &Simulation, column: &Column) -> Vec<(f64, f64)> {
 /// What one run of the column gives: U(T_v) at the series' times, the isochrones, u0.
 struct Consolidation {
     u_avg: Vec<(f64, f64)>,
+    /// The fastest free-water particle (n = 1) at each T_v of `u_avg` (m/s).
+    free_water_speed: Vec<(f64, f64)>,
     isochrones: Vec<(f64, Vec<(f64, f64)>)>,
     u0: f64,
     steps: u64,
@@ -178,6 +180,7 @@ fn consolidate(
     samples.dedup();
     let mut out = Consolidation {
         u_avg: Vec::new(),
+        free_water_speed: Vec::new(),
         isochrones: Vec::new(),
         u0: f64::NAN,
         steps: 0,
@@ -191,6 +194,7 @@ fn consolidate(
         if tv_avg.contains(&tv) {
             out.u_avg
                 .push((tv, degree_of_consolidation(&sim, &top_row, &column)));
+            out.free_water_speed.push((tv, fastest_free_water(&sim)));
         }
         if ISOCHRONE_TV.contains(&tv) {
             out.isochrones.push((tv, isochrone(&sim, &column)));
@@ -207,6 +211,15 @@ fn consolidate(
     out.dt_min = sim.dt_min;
     out.wall_s = started.elapsed().as_secs_f64();
     Ok((out, column))
+}
+
+/// The speed of the fastest free-water particle (porosity 1), m/s.
+fn fastest_free_water(sim: &Simulation) -> f64 {
+    let w = &sim.water;
+    (0..w.len())
+        .filter(|&i| w.porosity[i] >= 1.0)
+        .map(|i| w.velocity[i].norm())
+        .fold(0.0, f64::max)
 }
 
 /// The series' U(T_v) rows, and its isochrone at `tv` as (z/H, u/u0).
@@ -271,6 +284,7 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
     section
         .text
         .push(column_text("Column", &column, spacing, &run));
+    let mut stiff_run = None;
     if !quick {
         let stiff_set: Vec<String> = STIFF.iter().map(|s| s.to_string()).collect();
         let (stiff, stiff_column) = consolidate(paths, &stiff_set, &wanted)?;
@@ -289,8 +303,15 @@ pub fn validate(quick: bool, paths: &Paths) -> Result<Section, ValidationError> 
             &stiff,
         ));
         undrained(&mut section, paths, &set, &run, &u_series)?;
+        stiff_run = Some(stiff);
     }
-    figures(&mut section, paths, &table, &u_series, &run)?;
+    figures(
+        &mut section,
+        paths,
+        &table,
+        &u_series,
+        (&run, stiff_run.as_ref()),
+    )?;
     Ok(section)
 }
 
@@ -471,11 +492,16 @@ fn consolidation_checks(
 
 /// The sentence that describes one column's run.
 fn column_text(what: &str, column: &Column, dx: f64, run: &Consolidation) -> String {
+    let speeds: Vec<String> = (run.free_water_speed.iter())
+        .map(|(tv, v)| format!("{v:.1e} ({tv})"))
+        .collect();
     format!(
         "{what}: H = {:.2} m, dx = {dx} m, c_v = {:.4} m²/s (T_v = 1 at t = {:.3} s), final \
          settlement Δσ H/E_oed = {:.2} mm under Δσ = {:.0} kPa; {} steps, smallest {:.2e} s, \
          {:.0} s wall time. U is the top row's mean settlement over the final one; u the pore \
-         water's pressure over hydrostatic, row means.",
+         water's pressure over hydrostatic, row means. The fastest free-water particle, m/s \
+         (T_v): {} — the seepage out of the soil is ~k Δσ/(γw dx); a free water that moves \
+         much faster has gone unstable over the soil's face.",
         column.height,
         column.cv,
         column.time_of(1.0),
@@ -483,7 +509,8 @@ fn column_text(what: &str, column: &Column, dx: f64, run: &Consolidation) -> Str
         column.load / 1e3,
         run.steps,
         run.dt_min,
-        run.wall_s
+        run.wall_s,
+        speeds.join(", ")
     )
 }
 
@@ -586,24 +613,29 @@ fn figures(
     paths: &Paths,
     table: &super::Table,
     u_series: &[(f64, f64)],
-    run: &Consolidation,
+    (run, stiff): (&Consolidation, Option<&Consolidation>),
 ) -> Result<(), ValidationError> {
     let within = |p: &&(f64, f64)| p.0 <= 1.1;
+    let mut degree = vec![
+        line(
+            "Terzaghi series",
+            u_series.iter().filter(within).copied().collect(),
+            (0, 0, 0),
+        ),
+        markers("geosph", run.u_avg.clone(), (200, 30, 30)),
+    ];
+    if let Some(stiff) = stiff {
+        degree.push(markers("geosph, stiff", stiff.u_avg.clone(), (30, 90, 200)));
+    }
     section.line_figure(
         paths,
         "coupling_terzaghi_degree.png",
         "Terzaghi consolidation: degree of consolidation",
         ("T_v", "U"),
-        &[
-            line(
-                "Terzaghi series",
-                u_series.iter().filter(within).copied().collect(),
-                (0, 0, 0),
-            ),
-            markers("geosph", run.u_avg.clone(), (200, 30, 30)),
-        ],
-        "Degree of consolidation U against the time factor T_v: the series (line) and the SPH \
-         column (circles).",
+        &degree,
+        "Degree of consolidation U against the time factor T_v: the series (line), the SPH \
+         column (red circles) and the stiff column (blue, k = 1e-5 m/s, dx = 0.01 m; not in the \
+         quick run).",
     )?;
     let mut series = Vec::new();
     for (k, (tv, profile)) in run.isochrones.iter().enumerate() {
