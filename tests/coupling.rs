@@ -12,6 +12,7 @@
 mod common;
 
 use geosph::integrate::{Simulation, StepLimit};
+use geosph::scene::{LoadSpec, MaterialSpec};
 use geosph::validation::pore_water;
 
 const GAMMA_W: f64 = 1000.0 * 9.81;
@@ -400,9 +401,21 @@ fn an_undrained_column_drains_no_more_than_two_rows_below_its_face() {
         .map(|&i| s.initial_position[i].y - s.position[i].y)
         .sum::<f64>()
         / row.len() as f64;
-    // E_oed = E (1 − ν)/((1 + ν)(1 − 2ν)) of the case's clay, Δσ its 50 kPa load
-    let e_oed = 1e7 * 0.7 / (1.3 * 0.4);
-    let bound = 2.0 * dx * 5e4 / e_oed;
+    // E_oed = E (1 − ν)/((1 + ν)(1 − 2ν)) of the case's clay, Δσ its surface load
+    let case = &sim.scene.case;
+    let Some(MaterialSpec::LinearElastic {
+        youngs_modulus: e,
+        poisson_ratio: nu,
+        ..
+    }) = case.material.first()
+    else {
+        panic!("the Terzaghi case's clay is linear elastic");
+    };
+    let Some(LoadSpec::Surface { pressure, .. }) = case.load.first() else {
+        panic!("the Terzaghi case has a surface load");
+    };
+    let e_oed = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu));
+    let bound = 2.0 * dx * pressure / e_oed;
     println!(
         "undrained settlement {:.4} mm (bound {:.4} mm)",
         1e3 * settlement,
