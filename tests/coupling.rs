@@ -381,13 +381,13 @@ fn terzaghi_column_takes_the_load_in_its_pore_water_at_the_soils_time_step() {
 }
 
 /// The Terzaghi column at k = 1e-7 m/s for 0.2 s, where the drainage length √(c_v t) is a
-/// quarter of a spacing: the top's settlement stays below that of two spacings drained,
-/// 2 dx Δσ/E_oed (the kernel's width 2h = 2.4 dx sets the boundary layer a particle method
-/// can resolve). Measured 0.133 mm against the bound's 0.149 mm; with the velocity correction
-/// taking the pore water's pressure at full weight in the free water beside the soil (no pair
-/// mobility, `FluidStage::pair_difference`) it drained 0.177 mm, 2.4 dx.
+/// quarter of a spacing: the top's settlement stays below that of one spacing drained,
+/// dx Δσ/E_oed. Measured 0.057 mm against the bound's 0.074 mm; with the soil taking the
+/// projection's skeleton velocity by its correction alone (FLIP, no pull towards the skeleton
+/// velocity, `Coupling::correct_soil`) the soil slid through its pore water and the top settled
+/// 0.133 mm, 1.8 dx drained.
 #[test]
-fn an_undrained_column_drains_no_more_than_two_rows_below_its_face() {
+fn an_undrained_column_drains_no_more_than_one_row_below_its_face() {
     let set = "material.0.hydraulic_conductivity=1e-7";
     let mut sim = Simulation::new(common::shipped("terzaghi_consolidation", &[set])).unwrap();
     let dx = sim.spacing();
@@ -415,7 +415,7 @@ fn an_undrained_column_drains_no_more_than_two_rows_below_its_face() {
         panic!("the Terzaghi case has a surface load");
     };
     let e_oed = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu));
-    let bound = 2.0 * dx * pressure / e_oed;
+    let bound = dx * pressure / e_oed;
     println!(
         "undrained settlement {:.4} mm (bound {:.4} mm)",
         1e3 * settlement,

@@ -32,7 +32,9 @@
 //! ([`Coupling::correct_soil`]; the share is below 1 only beside dry soil, at a water table,
 //! which would otherwise float on the water's buoyancy too). So the soil feels the pore pressure −(1 − n) ∇p (its
 //! buoyancy) and the drag, implicitly, while its own momentum carries the effective stress σ'
-//! alone.
+//! alone. The particle is then drawn towards the skeleton velocity itself by the share of a
+//! slip the drag removes in the step (a PIC/FLIP blend, [`Coupling::correct_soil`]): the mean
+//! carries a correction back only in part, and fine soil would slide through its pore water.
 //!
 //! Before the projection, the drag also acts on each soil particle's deviation from the
 //! skeleton's mean at the water around it ([`Coupling::deviation_drag`]): the projection sees
@@ -394,29 +396,54 @@ impl Coupling {
         }
     }
 
-    /// Carries the projection's correction of the skeleton's velocity at the water particles
-    /// (`skeleton_velocity` after − [`Skeleton::velocity`] before) to every porous soil particle
-    /// not held at `time`: the mean over the water around it weighted by W (1 − n), the solid
-    /// there (`porosity` of each water particle), times the particle's wet share
-    /// ([`Coupling::wet_shares`]).
-    pub fn correct_soil(&mut self, soil: &mut SoilSet<2>, water: &FluidSet<2>, time: f64) {
+    /// Carries the projection's skeleton velocity at the water particles (`skeleton_velocity`)
+    /// to every porous soil particle not held at `time`, as means over the water around it
+    /// weighted by W (1 − n), the solid there (`porosity` of each water particle): the particle
+    /// takes the mean correction (after − before [`Skeleton::velocity`], a FLIP update) times
+    /// its wet share ω ([`Coupling::wet_shares`]), and is then drawn towards the mean skeleton
+    /// velocity itself (the PIC value, its mean weighted also by θ_i) by ω θ, θ the mean of
+    /// θ_i = B_i Δt/(B_i Δt + (1 − n_i) ρs), the share of a slip from the skeleton that the drag
+    /// removes in a step `dt` (implicit, against fixed water; 0 where the soil is held). The PIC/FLIP blend is that of Zhu & Bridson (2005, ACM Trans.
+    /// Graph. 24:965), its fraction here the drag's. FLIP alone kept every slip the skeleton's
+    /// means do not carry back (the soil's velocity, gathered to the water and back, keeps only
+    /// its smooth part), and fine soil slid through its pore water undragged.
+    pub fn correct_soil(
+        &mut self,
+        soil: &mut SoilSet<2>,
+        water: &FluidSet<2>,
+        (time, dt): (f64, f64),
+    ) {
         let (skeleton_velocity, porosity) = (&water.skeleton_velocity, &water.porosity);
         let t0 = std::time::Instant::now();
-        let before = &self.skeleton.velocity;
+        let (before, drag) = (&self.skeleton.velocity, &self.skeleton.drag);
+        let solid_density = &self.skeleton.solid_density;
         for (s, near) in self.water_of_soil.iter().enumerate() {
             let porous = self.pores[soil.material[s] as usize].is_some();
             if !porous || soil.held_until[s] > time {
                 continue;
             }
-            let (mut sum, mut weight) = (Vector2::zeros(), 0.0);
+            let (mut correction, mut skeleton, mut theta, mut weight) =
+                (Vector2::zeros(), Vector2::zeros(), 0.0, 0.0);
             for &(i, w) in near {
                 let i = i as usize;
                 let w = w * (1.0 - porosity[i]);
-                sum += (skeleton_velocity[i] - before[i]) * w;
+                if w == 0.0 {
+                    continue;
+                }
+                let theta_i = drag[i] * dt / (drag[i] * dt + solid_density[i]);
+                correction += (skeleton_velocity[i] - before[i]) * w;
+                skeleton += skeleton_velocity[i] * (w * theta_i);
+                theta += w * theta_i;
                 weight += w;
             }
             if weight > 0.0 {
-                soil.velocity[s] += sum * (self.wet_share[s] / weight);
+                let share = self.wet_share[s];
+                let flip = soil.velocity[s] + correction * (share / weight);
+                let pull = share * theta / weight;
+                soil.velocity[s] = match theta > 0.0 {
+                    true => flip * (1.0 - pull) + skeleton * (pull / theta),
+                    false => flip,
+                };
             }
         }
         self.seconds += t0.elapsed().as_secs_f64();

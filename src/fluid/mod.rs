@@ -27,10 +27,12 @@
 //!    diagonal ([`walls`]), and solved by
 //!    CG preconditioned by IC(0) or MIC(0), warm-started from the last pressure (or Jacobi-CG,
 //!    or faer's Cholesky);
-//! 5. corrector v^{n+1} = (v* − Δt ∇p/ρ0)/(1 + β) (β the drag number in soil, 0 in free water) with ∇p_i = L_i Σ_j V_j (p_j − p_i) ∇_i W_ij (the
-//!    difference form, with the kernel-gradient correction L_i of Bonet & Lok 1999, Comput.
-//!    Methods Appl. Mech. Eng. 180:97, so a truncated kernel at the surface reads a linear field
-//!    exactly), plus the walls' push-back ([`walls`]);
+//! 5. corrector v^{n+1} = v* − Δt ∇p/ρ0 (in soil with the drag and the skeleton, [`seepage`])
+//!    with ∇p_i = L_i Σ_j V_j (p_j − p_i) ∇_i W_ij (the difference form, with the kernel-gradient
+//!    correction L_i of Bonet & Lok 1999, Comput. Methods Appl. Mech. Eng. 180:97, so a truncated
+//!    kernel at the surface reads a linear field exactly; where the mobility changes between
+//!    the pair, the difference beyond hydrostatic is weighted by the pair mobility,
+//!    `FluidStage::pair_difference`), plus the walls' push-back ([`walls`]);
 //! 6. x^{n+1} = x^n + Δt v^{n+1}, then Lind et al. (2012) shifting ([`lind2012_shifting`]) from
 //!    ∇C at x^n, never into a wall face a particle is close to ([`walls`]);
 //! 7. no-penetration backstop: a particle that would end behind the face of a neighbouring wall
@@ -1118,7 +1120,8 @@ impl FluidStage {
     }
 
     /// ∇p_i from the water neighbours alone, with their own kernel-gradient correction (exact
-    /// for a linear field on the truncated support), for pore water beside a wall: the wall's
+    /// for a linear field on the truncated support where the mobility is uniform; the pair
+    /// differences as [`Self::pair_difference`] gives them), for pore water beside a wall: the wall's
     /// hydrostatic mirror also imposes the hydrostatic gradient along the wall, which seepage
     /// does not follow (measured: the Terzaghi column's initial excess pore pressure 1.06 Δσ
     /// with the mirror, 1.00 without). `None` where that correction is near singular.

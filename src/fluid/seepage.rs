@@ -48,8 +48,8 @@
 //! usual terms. The velocity correction takes each pair's pressure difference beyond
 //! hydrostatic with the same pair mobility, weighted M_ij/M_i (`FluidStage::pair_difference`):
 //! free water beside fine soil then does not take the pore water's steep excess pressure a
-//! kernel width into the soil as its own gradient (the undrained Terzaghi column drained
-//! 0.177 mm in 0.2 s at full weight, 0.133 mm so, `tests/coupling.rs`). Pore water, like free
+//! kernel width into the soil as its own gradient (measured on the undrained Terzaghi column,
+//! `tests/coupling.rs`). Pore water, like free
 //! water, takes the density term only in the interior (no
 //! free-surface particle within 2h): beside a free surface in the soil (a water table, a
 //! seepage face) the volume fractions' kernel sum is cut by the surface, not wrong, and the

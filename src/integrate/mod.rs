@@ -590,7 +590,7 @@ impl Simulation {
                 error,
             })?;
         if let Some(coupling) = self.coupling.as_mut() {
-            coupling.correct_soil(&mut self.soil, &self.water, self.time);
+            coupling.correct_soil(&mut self.soil, &self.water, (self.time, dt));
             coupling.pore_water_of_soil(&mut self.soil, &self.water);
         }
         Ok(())
