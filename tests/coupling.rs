@@ -382,10 +382,10 @@ fn terzaghi_column_takes_the_load_in_its_pore_water_at_the_soils_time_step() {
 
 /// The Terzaghi column at k = 1e-7 m/s for 0.2 s, where the drainage length √(c_v t) is a
 /// quarter of a spacing: the top's settlement stays below that of one spacing drained,
-/// dx Δσ/E_oed. Measured 0.057 mm against the bound's 0.074 mm; with the soil taking the
-/// projection's skeleton velocity by its correction alone (FLIP, no pull towards the skeleton
-/// velocity, `Coupling::correct_soil`) the soil slid through its pore water and the top settled
-/// 0.133 mm, 1.8 dx drained.
+/// dx Δσ/E_oed (the series gives 0.021 mm). Measured 0.065 mm against the bound's 0.074 mm;
+/// with the soil taking the projection's skeleton velocity by its correction alone (FLIP, no
+/// drag on the slip of its means from the skeleton velocity, `Coupling::correct_soil`) the soil
+/// slid through its pore water and the top settled 0.133 mm, 1.8 dx drained.
 #[test]
 fn an_undrained_column_drains_no_more_than_one_row_below_its_face() {
     let set = "material.0.hydraulic_conductivity=1e-7";

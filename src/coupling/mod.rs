@@ -397,57 +397,91 @@ impl Coupling {
     }
 
     /// Carries the projection's skeleton velocity at the water particles (`skeleton_velocity`)
-    /// to every porous soil particle not held at `time`, as means over the water around it
-    /// weighted by W (1 − n), the solid there (`porosity` of each water particle): the particle
-    /// takes the mean correction (after − before [`Skeleton::velocity`], a FLIP update) times
-    /// its wet share ω ([`Coupling::wet_shares`]), and is then drawn towards the mean skeleton
-    /// velocity itself (the PIC value, its mean weighted also by θ_i) by ω θ, θ the mean of
-    /// θ_i = B_i Δt/(B_i Δt + (1 − n_i) ρs), the share of a slip from the skeleton that the drag
-    /// removes in a step `dt` (implicit, against fixed water; 0 where the soil is held). The PIC/FLIP blend is that of Zhu & Bridson (2005, ACM Trans.
-    /// Graph. 24:965), its fraction here the drag's. FLIP alone kept every slip the skeleton's
-    /// means do not carry back (the soil's velocity, gathered to the water and back, keeps only
-    /// its smooth part), and fine soil slid through its pore water undragged.
+    /// back to every porous soil particle not held at `time`, as means over the water around it
+    /// weighted by W (1 − n) (the solid there, `porosity` of each water particle) times its wet
+    /// share ω ([`Coupling::wet_shares`]), in two parts:
+    /// - the correction, after − before ([`Skeleton::velocity`]): a FLIP update;
+    /// - the drag on what the soil then still slips from the skeleton velocity: each water
+    ///   particle i pulls by θ_i (v_i − v̄_i), v̄_i the mean of the soil's updated velocities
+    ///   around it (weights W), θ_i = B_i Δt/(B_i Δt + (1 − n_i) ρs) the share of a slip that the
+    ///   drag removes in the step `dt` (implicit, against fixed water); none where soil is held
+    ///   in its support.
+    ///
+    /// A gather and a mean carry a correction back only in its smooth part, so with FLIP alone
+    /// fine soil slid through its pore water undragged. Blending PIC into FLIP is Zhu &
+    /// Bridson's (2005, ACM Trans. Graph. 24:965); the drag's fraction is ours. The pull acts on
+    /// the means only: the deviations [`Coupling::deviation_drag`] relaxed are not dragged twice.
     pub fn correct_soil(
         &mut self,
         soil: &mut SoilSet<2>,
         water: &FluidSet<2>,
         (time, dt): (f64, f64),
     ) {
-        let (skeleton_velocity, porosity) = (&water.skeleton_velocity, &water.porosity);
         let t0 = std::time::Instant::now();
-        let (before, drag) = (&self.skeleton.velocity, &self.skeleton.drag);
-        let solid_density = &self.skeleton.solid_density;
+        let porous = |s: usize| self.pores[soil.material[s] as usize].is_some();
+        let moving: Vec<bool> = (0..soil.len())
+            .map(|s| porous(s) && soil.held_until[s] <= time)
+            .collect();
+        let solid = |i: usize| 1.0 - water.porosity[i];
+        let (after, before) = (&water.skeleton_velocity, &self.skeleton.velocity);
         for (s, near) in self.water_of_soil.iter().enumerate() {
-            let porous = self.pores[soil.material[s] as usize].is_some();
-            if !porous || soil.held_until[s] > time {
-                continue;
+            if let Some(c) = moving[s]
+                .then(|| weighted_mean(near, solid, |i| after[i] - before[i]))
+                .flatten()
+            {
+                soil.velocity[s] += c * self.wet_share[s];
             }
-            let (mut correction, mut skeleton, mut theta, mut weight) =
-                (Vector2::zeros(), Vector2::zeros(), 0.0, 0.0);
-            for &(i, w) in near {
+        }
+        let nw = water.porosity.len();
+        let (mut mean, mut weight) = (vec![Vector2::zeros(); nw], vec![0.0; nw]);
+        let mut held = vec![false; nw];
+        for (s, near) in self.water_of_soil.iter().enumerate() {
+            for &(i, w) in near.iter().filter(|_| porous(s)) {
                 let i = i as usize;
-                let w = w * (1.0 - porosity[i]);
-                if w == 0.0 {
-                    continue;
+                if moving[s] {
+                    mean[i] += soil.velocity[s] * w;
+                    weight[i] += w;
+                } else {
+                    held[i] |= w > 0.0;
                 }
-                let theta_i = drag[i] * dt / (drag[i] * dt + solid_density[i]);
-                correction += (skeleton_velocity[i] - before[i]) * w;
-                skeleton += skeleton_velocity[i] * (w * theta_i);
-                theta += w * theta_i;
-                weight += w;
             }
-            if weight > 0.0 {
-                let share = self.wet_share[s];
-                let flip = soil.velocity[s] + correction * (share / weight);
-                let pull = share * theta / weight;
-                soil.velocity[s] = match theta > 0.0 {
-                    true => flip * (1.0 - pull) + skeleton * (pull / theta),
-                    false => flip,
-                };
+        }
+        let (drag, solid_density) = (&self.skeleton.drag, &self.skeleton.solid_density);
+        let pull = |i: usize| {
+            if held[i] || weight[i] == 0.0 {
+                return Vector2::zeros();
+            }
+            let theta = drag[i] * dt / (drag[i] * dt + solid_density[i]);
+            (after[i] - mean[i] / weight[i]) * theta
+        };
+        for (s, near) in self.water_of_soil.iter().enumerate() {
+            if let Some(p) = moving[s]
+                .then(|| weighted_mean(near, solid, pull))
+                .flatten()
+            {
+                soil.velocity[s] += p * self.wet_share[s];
             }
         }
         self.seconds += t0.elapsed().as_secs_f64();
     }
+}
+
+/// Σ_i w_i c_i v_i / Σ_i w_i c_i over the water pairs (i, w_i) of a soil particle, c_i =
+/// `weight(i)`; `None` where that sum is 0.
+fn weighted_mean(
+    near: &[(u32, f64)],
+    weight: impl Fn(usize) -> f64,
+    value: impl Fn(usize) -> Vector2<f64>,
+) -> Option<Vector2<f64>> {
+    let (mut sum, mut total) = (Vector2::zeros(), 0.0);
+    for &(i, w) in near {
+        let w = w * weight(i as usize);
+        if w != 0.0 {
+            sum += value(i as usize) * w;
+            total += w;
+        }
+    }
+    (total > 0.0).then(|| sum / total)
 }
 
 /// The velocity change of each soil particle s from the implicit deviation drag (see
