@@ -32,9 +32,10 @@
 //! ([`Coupling::correct_soil`]; the share is below 1 only beside dry soil, at a water table,
 //! which would otherwise float on the water's buoyancy too). So the soil feels the pore pressure −(1 − n) ∇p (its
 //! buoyancy) and the drag, implicitly, while its own momentum carries the effective stress σ'
-//! alone. The particle is then drawn towards the skeleton velocity itself by the share of a
-//! slip the drag removes in the step (a PIC/FLIP blend, [`Coupling::correct_soil`]): the mean
-//! carries a correction back only in part, and fine soil would slide through its pore water.
+//! alone. Then each water particle pulls the mean of the soil around it towards the skeleton
+//! velocity there by the share of a slip that the drag removes in the step
+//! ([`Coupling::correct_soil`]): the mean carries a correction back only in part, and fine soil
+//! would slide through its pore water.
 //!
 //! Before the projection, the drag also acts on each soil particle's deviation from the
 //! skeleton's mean at the water around it ([`Coupling::deviation_drag`]): the projection sees
@@ -223,11 +224,11 @@ impl Coupling {
     fn deviation_drag(&mut self, soil: &mut SoilSet<2>, dt: f64, time: f64) {
         let nw = self.skeleton.drag.len();
         let porous = |s: usize| self.pores[soil.material[s] as usize].is_some();
+        let moving = self.moving(soil, time);
         let share: Vec<f64> = (0..soil.len())
             .map(|s| {
                 let total: f64 = self.water_of_soil[s].iter().map(|&(_, w)| w).sum();
-                let moving = porous(s) && soil.held_until[s] <= time;
-                if moving && total > 0.0 {
+                if moving[s] && total > 0.0 {
                     self.wet_share[s] * soil.mass[s] / total
                 } else {
                     0.0
@@ -401,16 +402,18 @@ impl Coupling {
     /// weighted by W (1 − n) (the solid there, `porosity` of each water particle) times its wet
     /// share ω ([`Coupling::wet_shares`]), in two parts:
     /// - the correction, after − before ([`Skeleton::velocity`]): a FLIP update;
-    /// - the drag on what the soil then still slips from the skeleton velocity: each water
-    ///   particle i pulls by θ_i (v_i − v̄_i), v̄_i the mean of the soil's updated velocities
-    ///   around it (weights W), θ_i = B_i Δt/(B_i Δt + (1 − n_i) ρs) the share of a slip that the
-    ///   drag removes in the step `dt` (implicit, against fixed water); none where soil is held
-    ///   in its support.
+    /// - the drag on what the soil's mean then still slips from the skeleton velocity: each
+    ///   water particle i pulls by θ_i (v_i − v̄_i), v̄_i the mean of the moving porous soil's
+    ///   updated velocities around it (weights W alone, as [`Skeleton::velocity`]'s),
+    ///   θ_i = B_i Δt/(B_i Δt + (1 − n_i) ρs) the share of a slip that the drag removes in the
+    ///   step `dt` (implicit, against fixed water); none where porous soil is held in its
+    ///   support. A particle moves by at most θ times the largest slip among its water.
     ///
     /// A gather and a mean carry a correction back only in its smooth part, so with FLIP alone
-    /// fine soil slid through its pore water undragged. Blending PIC into FLIP is Zhu &
-    /// Bridson's (2005, ACM Trans. Graph. 24:965); the drag's fraction is ours. The pull acts on
-    /// the means only: the deviations [`Coupling::deviation_drag`] relaxed are not dragged twice.
+    /// fine soil slid through its pore water undragged. The pull is a PIC part blended into
+    /// FLIP (Zhu & Bridson 2005, ACM Trans. Graph. 24:965, blend PIC and FLIP), here on the
+    /// means only and with the drag's fraction (ours): the deviations that
+    /// [`Coupling::deviation_drag`] relaxed are not dragged twice.
     pub fn correct_soil(
         &mut self,
         soil: &mut SoilSet<2>,
@@ -419,9 +422,7 @@ impl Coupling {
     ) {
         let t0 = std::time::Instant::now();
         let porous = |s: usize| self.pores[soil.material[s] as usize].is_some();
-        let moving: Vec<bool> = (0..soil.len())
-            .map(|s| porous(s) && soil.held_until[s] <= time)
-            .collect();
+        let moving = self.moving(soil, time);
         let solid = |i: usize| 1.0 - water.porosity[i];
         let (after, before) = (&water.skeleton_velocity, &self.skeleton.velocity);
         for (s, near) in self.water_of_soil.iter().enumerate() {
@@ -436,7 +437,10 @@ impl Coupling {
         let (mut mean, mut weight) = (vec![Vector2::zeros(); nw], vec![0.0; nw]);
         let mut held = vec![false; nw];
         for (s, near) in self.water_of_soil.iter().enumerate() {
-            for &(i, w) in near.iter().filter(|_| porous(s)) {
+            if !porous(s) {
+                continue;
+            }
+            for &(i, w) in near {
                 let i = i as usize;
                 if moving[s] {
                     mean[i] += soil.velocity[s] * w;
@@ -447,22 +451,33 @@ impl Coupling {
             }
         }
         let (drag, solid_density) = (&self.skeleton.drag, &self.skeleton.solid_density);
-        let pull = |i: usize| {
-            if held[i] || weight[i] == 0.0 {
-                return Vector2::zeros();
-            }
-            let theta = drag[i] * dt / (drag[i] * dt + solid_density[i]);
-            (after[i] - mean[i] / weight[i]) * theta
-        };
+        let pull: Vec<Vector2<f64>> = (0..nw)
+            .map(|i| match held[i] || weight[i] == 0.0 {
+                true => Vector2::zeros(),
+                false => {
+                    let theta = drag[i] * dt / (drag[i] * dt + solid_density[i]);
+                    (after[i] - mean[i] / weight[i]) * theta
+                }
+            })
+            .collect();
         for (s, near) in self.water_of_soil.iter().enumerate() {
-            if let Some(p) = moving[s]
-                .then(|| weighted_mean(near, solid, pull))
+            if let Some(p) = (moving[s])
+                .then(|| weighted_mean(near, solid, |i| pull[i]))
                 .flatten()
             {
                 soil.velocity[s] += p * self.wet_share[s];
             }
         }
         self.seconds += t0.elapsed().as_secs_f64();
+    }
+}
+
+impl Coupling {
+    /// Whether each soil particle is porous and not held at `time`.
+    fn moving(&self, soil: &SoilSet<2>, time: f64) -> Vec<bool> {
+        (0..soil.len())
+            .map(|s| self.pores[soil.material[s] as usize].is_some() && soil.held_until[s] <= time)
+            .collect()
     }
 }
 
