@@ -19,13 +19,14 @@ const G: f64 = 5.0e6;
 
 /// An elastic block N × N at spacing DX with stress `sigma0` everywhere, velocities from
 /// `velocity`; returns the block after `steps` stress updates of `dt`, the interior particles
-/// (at least 2h from the block's edge) and the SPH velocity gradient L there (one for all).
+/// (at least 2h from the block's edge), the SPH velocity gradient L there (one for all) and
+/// every particle's.
 fn integrate(
     sigma0: Matrix3<f64>,
     velocity: impl Fn(&Vector2<f64>) -> Vector2<f64>,
     dt: f64,
     steps: usize,
-) -> (SoilSet<2>, Vec<usize>, Matrix3<f64>) {
+) -> (SoilSet<2>, Vec<usize>, Matrix3<f64>, Vec<Matrix3<f64>>) {
     let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * DX);
     let mut soil = SoilSet::<2>::default();
     let mut interior = Vec::new();
@@ -88,7 +89,7 @@ fn integrate(
             .all(|&i| (stage.velocity_gradient[i] - l).abs().max() < 1e-9 * l.abs().max()),
         "a linear velocity field has one gradient over the interior"
     );
-    (soil, interior, l)
+    (soil, interior, l, stage.velocity_gradient)
 }
 
 /// The in-plane 2 × 2 block of σ rotated by θ: R σ Rᵀ.
@@ -118,7 +119,7 @@ fn a_rigid_rotation_rotates_the_stress() {
     sigma0[(1, 0)] = 25e3;
     let theta = std::f64::consts::FRAC_PI_4;
     let steps = 2000;
-    let (soil, interior, l) = integrate(
+    let (soil, interior, l, _) = integrate(
         sigma0,
         |x| {
             let r = x - centre;
@@ -127,11 +128,9 @@ fn a_rigid_rotation_rotates_the_stress() {
         theta / omega / steps as f64,
         steps,
     );
-    // the SPH gradient of the linear field reads it to the lattice's own normalisation
-    // (−Σ V_j x_ij ⊗ ∇W_ij = 0.99 I for the cubic spline at h = 1.2 dx), so the closed form is
-    // taken at the spin the particles see
+    // the normalised SPH gradient reads the linear field exactly (see the test below)
     let seen = l[(1, 0)];
-    assert!((seen / omega - 1.0).abs() < 0.02 && (l[(0, 1)] + seen).abs() < 1e-9 * omega);
+    assert!((seen / omega - 1.0).abs() < 1e-9 && (l[(0, 1)] + seen).abs() < 1e-9 * omega);
     let theta_seen = seen * theta / omega;
     let scale = 100e3;
     let expected = rotated(&sigma0, theta_seen);
@@ -154,15 +153,15 @@ fn simple_shear_follows_the_jaumann_closed_form() {
     let rate = 1.0;
     let gamma = std::f64::consts::FRAC_PI_2;
     let steps = 4000;
-    let (soil, interior, l) = integrate(
+    let (soil, interior, l, _) = integrate(
         Matrix3::zeros(),
         |x| Vector2::new(rate * x.y, 0.0),
         gamma / rate / steps as f64,
         steps,
     );
-    // the closed form at the shear rate the particles see (see the rotation test)
+    // the closed form at the shear rate the particles see (exactly the prescribed one)
     let seen = l[(0, 1)];
-    assert!((seen / rate - 1.0).abs() < 0.02 && l[(1, 0)].abs() < 1e-9 * rate);
+    assert!((seen / rate - 1.0).abs() < 1e-9 && l[(1, 0)].abs() < 1e-9 * rate);
     let gamma = seen * gamma / rate;
     let expected = Matrix2::new(
         G * (1.0 - gamma.cos()),
@@ -178,4 +177,26 @@ fn simple_shear_follows_the_jaumann_closed_form() {
     // without the spin (a small-strain rate) σ_xy would be G γ and σ_xx 0: the check sees it
     let small_strain = Matrix2::new(0.0, G * gamma, G * gamma, 0.0);
     assert!((small_strain - expected).abs().max() > 0.3 * G);
+}
+
+/// The velocity gradient is normalised (Randles & Libersky 1996): a linear field is read exactly
+/// on every particle, also on the block's edges and corners where the kernel is cut (without the
+/// normalisation an edge particle reads about half the normal rate across its edge, and the
+/// loaded top row of a soil column is that much softer).
+#[test]
+fn a_linear_velocity_field_is_read_exactly_on_the_edges_too() {
+    let a = Matrix2::new(0.3, -1.2, 0.7, -0.5);
+    let (soil, interior, _, gradients) = integrate(Matrix3::zeros(), |x| a * x, 0.0, 1);
+    assert!(
+        interior.len() < soil.len() / 2,
+        "most particles are near an edge"
+    );
+    for (i, l) in gradients.iter().enumerate() {
+        let error = (l.fixed_view::<2, 2>(0, 0) - a).abs().max();
+        assert!(
+            error < 1e-9,
+            "particle {i} at {:?}: L off by {error}",
+            soil.position[i]
+        );
+    }
 }

@@ -35,7 +35,9 @@
 //! truncated kernel under-reads the density there, so a band particle reading below ρ0 says
 //! nothing, but one reading above it is compressed (without it the interior's λ pulled band
 //! particles in unopposed, and a Buchner tank run at 0.01 m blew up). Every water
-//! particle moves. A step ends when the worst constrained |C_i| is below the tolerance or after the
+//! particle moves but those held (pore water: the projection holds its volume, and a move
+//! without velocity would carry it through the grains as a seepage that no drag resists). A
+//! step ends when the worst constrained |C_i| is below the tolerance or after the
 //! given number of Gauss–Newton steps. The pairs are the step's neighbour list at x^n: a
 //! particle moves at most 2 [`MAX_MOVE`] = 0.1 dx, and a pair that enters the support from its
 //! edge adds at most about 5·10⁻⁵ to C (cubic spline, h = 1.2 dx), far below the tolerance.
@@ -180,7 +182,8 @@ impl LinearOperator for ConstraintOperator<'_> {
 /// Moves the water `positions` (the rows of `nl`, whose targets index water then walls) so that
 /// every `interior` particle's kernel-summed density approaches ρ0 and no other exceeds it, in
 /// at most `max_steps` Gauss–Newton steps or until every constrained |ρ/ρ0 − 1| is below
-/// `tolerance`; `lattice_sum` is S.
+/// `tolerance`; `lattice_sum` is S. The `held` particles are neither constrained nor moved
+/// (they still count in the others' kernel sums).
 #[allow(clippy::too_many_arguments)]
 pub fn correct(
     positions: &mut [Vector2<f64>],
@@ -192,6 +195,7 @@ pub fn correct(
     dx: f64,
     max_steps: u32,
     tolerance: f64,
+    held: &[bool],
 ) -> CorrectionReport {
     let nw = positions.len();
     let row_of_pair = nl.pair_rows();
@@ -217,9 +221,9 @@ pub fn correct(
             })
             .collect();
         // interior particles hold ρ0; the others only may not exceed it (a particle without
-        // neighbours has nothing to move against)
+        // neighbours has nothing to move against); held ones are left alone
         let particle_of: Vec<usize> = (0..nw)
-            .filter(|&i| (interior[i] || residual[i] > 0.0) && !nl.of(i).is_empty())
+            .filter(|&i| (interior[i] || residual[i] > 0.0) && !held[i] && !nl.of(i).is_empty())
             .collect();
         let error = particle_of
             .iter()
@@ -264,6 +268,9 @@ pub fn correct(
             .zip(moves)
             .enumerate()
             .for_each(|(i, (x, mut dr))| {
+                if held[i] {
+                    return;
+                }
                 let len = dr.norm();
                 if len > MAX_MOVE * dx {
                     dr *= MAX_MOVE * dx / len;
@@ -334,8 +341,9 @@ mod tests {
         let nodes: Vec<Vector2<f64>> = water.iter().chain(&walls.position).copied().collect();
         let grid = CellGrid::new(&nodes, kernel.support());
         let nl = NeighbourList::build(&water, &grid, &nodes, kernel.support(), true);
+        let held = vec![false; water.len()];
         let report = correct(
-            &mut water, &walls, &nl, &interior, &kernel, s, 0.01, steps, 1e-4,
+            &mut water, &walls, &nl, &interior, &kernel, s, 0.01, steps, 1e-4, &held,
         );
         (report, start, water)
     }
@@ -383,8 +391,9 @@ mod tests {
         let before = density(&water, squeezed);
         let far = 15 * 16 + 1;
         let far_at = water[far];
+        let held = vec![false; water.len()];
         let report = correct(
-            &mut water, &walls, &nl, &interior, &kernel, s, 0.01, 4, 1e-3,
+            &mut water, &walls, &nl, &interior, &kernel, s, 0.01, 4, 1e-3, &held,
         );
         let after = density(&water, squeezed);
         println!("{report:?}: squeezed particle {before:.4} -> {after:.4} ρ0");
@@ -395,6 +404,35 @@ mod tests {
         // (it moves a little as the squeeze spreads along the band)
         let moved = (water[far] - far_at).norm() / 0.01;
         assert!(moved < 0.01, "moved {moved} dx");
+    }
+
+    #[test]
+    fn held_particles_are_neither_moved_nor_constrained() {
+        // the jittered block with its lower half held (as pore water is): the held particles
+        // keep their positions, the others are still brought back to ρ0 around them
+        let (mut water, walls, interior, kernel, s) = jittered_block(0.1);
+        let start = water.clone();
+        let held: Vec<bool> = (0..water.len()).map(|i| i < 8 * 16).collect();
+        let nodes: Vec<Vector2<f64>> = water.iter().chain(&walls.position).copied().collect();
+        let grid = CellGrid::new(&nodes, kernel.support());
+        let nl = NeighbourList::build(&water, &grid, &nodes, kernel.support(), true);
+        let report = correct(
+            &mut water, &walls, &nl, &interior, &kernel, s, 0.01, 4, 1e-4, &held,
+        );
+        println!("{report:?}");
+        assert!(
+            report.error_before > 0.05 && report.error_after < 0.02,
+            "{report:?}"
+        );
+        for (i, (a, b)) in start.iter().zip(&water).enumerate() {
+            assert_eq!(
+                held[i],
+                a == b,
+                "particle {i}: held {} moved {}",
+                held[i],
+                a != b
+            );
+        }
     }
 
     #[test]

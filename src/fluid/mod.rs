@@ -9,8 +9,8 @@
 //!    factor F_ij, computed once and read by every sweep below;
 //! 2. geometry: kernel-summed density, position divergence ∇·r (free surface, see
 //!    [`free_surface`]) and concentration gradient ∇C (shifting); then, optionally, the
-//!    position-based density constraint ([`density_correction`]): the water is moved, velocities
-//!    unchanged, until the kernel-summed density of the interior (no particle within 2h on the
+//!    position-based density constraint ([`density_correction`]): the free water is moved
+//!    (pore water is not: the projection holds its volume), velocities unchanged, until the kernel-summed density of the interior (no particle within 2h on the
 //!    surface by ∇·r alone) is within `density_correction_tolerance` of ρ0 and no band
 //!    particle's exceeds it (or after `density_correction_iterations` Gauss–Newton steps), and
 //!    the pairs and the geometry are computed again at the moved positions;
@@ -22,8 +22,8 @@
 //! 4. the pressure Poisson equation ∇·(∇p/ρ0) = s_i, s_i = ∇·v*_i/Δt (+ γ (ρ0 − ρ_i)/(ρ0 Δt²),
 //!    see [`crate::scene::PpeSource`]), with the SPH divergence
 //!    ∇·v*_i = Σ_j V_j (v*_j − v*_i)·∇_i W_ij, written for p − ρ0 g·x and with the mobility of
-//!    water in soil ([`seepage`]: in free water the same equation; free water with pore water
-//!    in its support takes the divergence adjoint to the corrector's), assembled in the volume form
+//!    water in soil ([`seepage`]: in free water the same equation; a row whose support holds both
+//!    free and pore water takes the divergence adjoint to the corrector's), assembled in the volume form
 //!    A = −V_i L_ij (unknowns in the cell grid's order), with the walls' push-back on the
 //!    diagonal ([`walls`]), and solved by
 //!    CG preconditioned by IC(0) or MIC(0), warm-started from the last pressure (or Jacobi-CG,
@@ -614,7 +614,12 @@ impl FluidStage {
 
         // 2. density, free surface, position-based density constraint
         self.set_density(&mut water.density, &hood.geometry, &water.porosity);
-        let marks = self.mark_free_surface(&hood, &mut water.free_surface, g);
+        let marks = self.mark_free_surface(
+            &hood,
+            (&water.density, &water.porosity),
+            &mut water.free_surface,
+            g,
+        );
         let correction_started = Instant::now();
         self.correct_density(water, walls, &mut hood, &marks.interior);
         clock.density_correction = correction_started.elapsed().as_secs_f64();
@@ -678,19 +683,28 @@ impl FluidStage {
 
     /// Phase 2: the free surface and the roles of the nodes ([`free_surface`]): a water particle
     /// is on the surface by its position divergence, by an empty scan region on its open side or
-    /// by its kernel-summed density; lone unknowns are pinned and every connected body of water
-    /// is anchored. Sets the water's free-surface flags `on_surface`.
+    /// by its density (free water: the kernel sum; pore water: the volume fractions, `density`
+    /// from [`Self::set_density`], see [`seepage`]); lone unknowns are pinned and every connected
+    /// body of water is anchored. Sets the water's free-surface flags `on_surface`.
     fn mark_free_surface(
         &self,
         hood: &Neighbourhood,
+        (density, porosity): (&[f64], &[f64]),
         on_surface: &mut [bool],
         g: &Vector2<f64>,
     ) -> SurfaceMarks {
         let (geometry, nw) = (&hood.geometry, hood.n_water);
         let threshold = self.options.free_surface_threshold;
-        let sparse_sum = self.options.free_surface_density_ratio * self.lattice_sum;
+        let ratio = self.options.free_surface_density_ratio;
+        let sparse_sum = ratio * self.lattice_sum;
         let by_divergence: Vec<bool> = geometry.iter().map(|g| g.div_r < threshold).collect();
-        let by_density = |n: usize| geometry[n].kernel_sum < sparse_sum;
+        let by_density = |n: usize| {
+            if porosity[n] < 1.0 {
+                density[n] < ratio * self.rest_density
+            } else {
+                geometry[n].kernel_sum < sparse_sum
+            }
+        };
         let by_scan = |n: usize| {
             geometry[n].div_r < free_surface::SCAN_BAND_TOP
                 && geometry[n]
@@ -745,8 +759,8 @@ impl FluidStage {
         }
     }
 
-    /// Phase 2, optional: the position-based density constraint on `interior` (the band holds a
-    /// one-sided constraint), then the pairs and the geometry again at the corrected positions
+    /// Phase 2, optional: the position-based density constraint on the free water's `interior`
+    /// (the band holds a one-sided constraint; pore water is held), then the pairs and the geometry again at the corrected positions
     /// (the free surface stays as marked).
     fn correct_density(
         &mut self,
@@ -758,21 +772,21 @@ impl FluidStage {
         if self.options.density_correction_iterations == 0 {
             return;
         }
-        // pore water is held by the projection alone (the constraint's kernel sums count free
-        // water only)
-        let constrained: Vec<bool> = (interior.iter().zip(&water.porosity))
-            .map(|(&inside, &n)| inside && n == 1.0)
-            .collect();
+        // pore water (n < 1) is held by the projection alone, and not moved: a move without
+        // velocity would carry it through the grains (the constraint counts particles, not
+        // volume fractions)
+        let pore: Vec<bool> = water.porosity.iter().map(|&n| n < 1.0).collect();
         let report = density_correction::correct(
             &mut water.position,
             walls,
             &hood.nl,
-            &constrained,
+            interior,
             &self.kernel,
             self.lattice_sum,
             self.spacing,
             self.options.density_correction_iterations,
             self.options.density_correction_tolerance,
+            &pore,
         );
         self.correction.gauss_newton_steps += u64::from(report.steps);
         self.correction.cg_iterations += report.cg_iterations;
@@ -836,8 +850,8 @@ impl FluidStage {
 
     /// The right-hand side of every row before the fixed columns move over: −V_i s_i,
     /// s_i = D_i/Δt (+ the density term of the `blend` or `density_invariance` source), D_i the
-    /// divergence of J̃* ([`Self::difference_divergence`], in free water beside soil
-    /// [`Self::adjoint_divergence`]), less the hydrostatic part of the pair terms
+    /// divergence of J̃* ([`Self::difference_divergence`]; where the support holds both free and
+    /// pore water [`Self::adjoint_divergence`]), less the hydrostatic part of the pair terms
     /// Σ_j w_ij F_ij ρ0 g·x_ij over the water neighbours (the equation is written for p − ρ0 g·x,
     /// see [`seepage`]; wall pairs then drop out with the mirror).
     fn row_sources(
@@ -873,7 +887,7 @@ impl FluidStage {
                 for (j, pk) in step.hood.row(i).filter(|&(j, _)| j < nw) {
                     hydrostatic += Self::pair_weight(step, i, j) * pk.f * rho0 * g.dot(&pk.x_ij);
                 }
-                let div = if Self::free_beside_pores(step, i) {
+                let div = if Self::straddles_soil_face(step, i) {
                     Self::adjoint_divergence(step, &flux, i)
                 } else {
                     Self::difference_divergence(step, &flux, i)
@@ -890,13 +904,14 @@ impl FluidStage {
             .collect()
     }
 
-    /// Whether water particle i is free water with pore water in its support (never in a scene
-    /// without a skeleton).
-    fn free_beside_pores(step: &StepData, i: usize) -> bool {
+    /// Whether water particle i's support holds both free water and pore water: free water
+    /// beside pore water, or pore water beside free water (never in a scene without a
+    /// skeleton).
+    fn straddles_soil_face(step: &StepData, i: usize) -> bool {
         let nw = step.hood.n_water;
+        let free = step.response[i].is_free();
         step.skeleton_velocity.is_some()
-            && step.response[i].is_free()
-            && (step.hood.row(i)).any(|(j, _)| j < nw && !step.response[j].is_free())
+            && (step.hood.row(i)).any(|(j, _)| j < nw && step.response[j].is_free() != free)
     }
 
     /// D_i = Σ_j V_j (c_ij u_j − J̃*_i)·∇_i W_ij over water and wall neighbours (walls at rest,
@@ -924,7 +939,8 @@ impl FluidStage {
     /// an exact projection (only some rows take it, the matrix is the Shao–Lo Laplacian, and the
     /// walls' push-back and [`Self::gradient_over_water`] are outside the identity), and unlike
     /// the difference form not zero for a uniform flux where the support is cut (free surface,
-    /// walls, a soil face). Taken in free water with pore water in its support (see [`seepage`]).
+    /// walls, a soil face). Taken where the support holds both free and pore water (see
+    /// [`seepage`]).
     fn adjoint_divergence(step: &StepData, flux: &[Vector2<f64>], i: usize) -> f64 {
         let (nw, vol, r) = (step.hood.n_water, &step.hood.volume, &step.response);
         let geo = &step.hood.geometry;

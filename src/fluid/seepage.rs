@@ -56,15 +56,18 @@
 //! term kept pulling (measured on a sand layer with a water
 //! table at k = 1e-6 m/s: the pore pressure fell from hydrostatic to 0 within 0.3 s).
 //!
-//! Free water with pore water in its support takes the divergence adjoint to the velocity
-//! correction instead (`FluidStage::adjoint_divergence`: Σ V_j M_ij (L_iᵀ u_i + L_jᵀ u_j)·∇W_ij
-//! over the water, the negative transpose of the corrector's M ∇π). With the difference form
-//! there, the free water over a soil face carries a row-by-row pressure mode that grows
-//! (measured on the free sand of the submerged layer, `geosph validate coupling`: the largest
-//! |p − γw d| 0.043 γw D after 0.5 s at k = 1e-3 m/s, 0.026 at 1e-6; with the adjoint form
-//! 0.019 and 0.008). Pore rows keep the difference form: the adjoint form there too held that
-//! layer to 0.004 γw D but let the loaded undrained column drain its top rows (0.129 mm of
-//! settlement in 0.2 s against 0.065, `tests/coupling.rs`); water-only scenes have no such rows.
+//! A row whose support holds both free water and pore water (either side of a soil face) takes
+//! the divergence adjoint to the velocity correction instead (`FluidStage::adjoint_divergence`:
+//! Σ V_j M_ij (L_iᵀ u_i + L_jᵀ u_j)·∇W_ij over the water, the negative transpose of the
+//! corrector's M ∇π). With the difference form there, the free water over a soil face carries a
+//! row-by-row pressure mode that grows (measured on the free sand of the submerged layer and on
+//! the stiff Terzaghi column, `geosph validate coupling`); rows inside the soil or in open water
+//! keep the difference form, and water-only scenes have no such rows. Pore water is never moved
+//! by the position-based density constraint (`fluid::density_correction`): the projection's
+//! volume-fraction term holds its volume, and a move without velocity would be a seepage that
+//! no drag resists. Its free-surface density criterion reads the volume fractions,
+//! Σ_j (m_j/ρw) W_ij/(S dx²) + 1 − n_i, not the particle count: free water that has entered the
+//! soil (mass ρw dx², against the pore water's n ρw dx²) stands more sparsely there.
 
 use nalgebra::Vector2;
 

@@ -3,7 +3,13 @@
 //! particle (`bui2008_drucker_prager`) → momentum (a second sweep).
 //!
 //! Continuity: dρ_i/dt = Σ_j m_j (v_i − v_j)·∇_i W_ij.
-//! Velocity gradient: L_i = Σ_j (m_j/ρ_j) (v_j − v_i) ⊗ ∇_i W_ij.
+//! Velocity gradient: L_i = [Σ_j V_j (v_j − v_i) ⊗ ∇_i W_ij] K_i⁻¹, V_j = m_j/ρ_j, with the
+//! normalisation K_i = Σ_j V_j (x_j − x_i) ⊗ ∇_i W_ij of Randles & Libersky (1996), Comput.
+//! Methods Appl. Mech. Eng. 139:375 (the kernel-gradient correction of Bonet & Lok 1999), so
+//! that a linear velocity field is read exactly on a truncated support: without it a particle
+//! on a free surface reads half the normal strain rate, and the loaded top row of a column
+//! compressed 2.5 times as much as its stiffness allows. A near-singular K_i (|K_i⁻¹| ≥
+//! [`MAX_NORMALISATION`]: a lone particle, a thin jet) is left out (K_i = I).
 //! Momentum: dv_i/dt = Σ_j m_j (σ_i/ρ_i² + σ_j/ρ_j² + (R_i + R_j) f_ij^n − Π_ij I)·∇_i W_ij + g,
 //! with Monaghan's artificial viscosity Π_ij and the artificial stress R of Monaghan (2000) and
 //! Gray, Monaghan & Swift (2001), f_ij = W(r_ij)/W(dx).
@@ -21,6 +27,11 @@ use crate::neighbours::NeighbourList;
 use crate::particles::{SoilSet, WallSet};
 use nalgebra::{Matrix3, SMatrix, SVector};
 use rayon::prelude::*;
+
+/// Largest Frobenius norm of K_i⁻¹ for which the velocity gradient is normalised (K_i's
+/// smallest singular value above about 0.1; a particle on a flat free surface has |K⁻¹| ≈ 2.2,
+/// one in a corner ≈ 2.8).
+pub const MAX_NORMALISATION: f64 = 10.0;
 
 /// Numerical parameters of the soil stage.
 #[derive(Clone, Debug)]
@@ -162,6 +173,7 @@ impl<const D: usize> SoilStage<D> {
             .for_each(|(i, (l_out, drho_out))| {
                 let (xi, vi) = (&soil.position[i], &soil.velocity[i]);
                 let mut l = SMatrix::<f64, D, D>::zeros();
+                let mut k = SMatrix::<f64, D, D>::zeros();
                 let mut drho = 0.0;
                 for &j in nb.soil.of(i) {
                     let j = j as usize;
@@ -170,6 +182,7 @@ impl<const D: usize> SoilStage<D> {
                     let v_ij = vi - soil.velocity[j];
                     drho += soil.mass[j] * v_ij.dot(&grad);
                     l -= v_ij * grad.transpose() * volume_of[j];
+                    k -= x_ij * grad.transpose() * volume_of[j];
                 }
                 let volume = num.spacing.powi(D as i32);
                 for &b in nb.walls.of(i) {
@@ -179,6 +192,12 @@ impl<const D: usize> SoilStage<D> {
                     let v_ib = boundary::relative_velocity(walls, b, xi, vi, num.spacing);
                     drho += soil.density[i] * volume * v_ib.dot(&grad);
                     l -= v_ib * grad.transpose() * volume;
+                    k -= x_ib * grad.transpose() * volume;
+                }
+                // a near-singular K (a lone particle, a thin jet) is left out
+                if let Some(inverse) = k.try_inverse().filter(|inv| inv.norm() < MAX_NORMALISATION)
+                {
+                    l *= inverse;
                 }
                 let mut l3 = Matrix3::zeros();
                 l3.view_mut((0, 0), (D, D)).copy_from(&l);
