@@ -290,9 +290,10 @@ fn the_time_step_is_set_by_the_soil_or_by_the_water() {
 /// derived, not run); with the floor's wall stress extrapolated with the full (1 − n) ρs instead
 /// of the buoyant weight, the largest error below the top three rows was 0.067 γ' H (second row
 /// above the floor) and the middle third's mean 0.036 (measured). The pore pressure within
-/// 0.03 γw D: with the difference-form divergence in the free water over the face (no adjoint
-/// rows, see `fluid::seepage`) a row-by-row pressure mode there grows to 0.043 γw D at
-/// k = 1e-3 after 0.5 s; with them 0.019 (0.008 at k = 1e-6; measured).
+/// 0.03 γw D: with the difference-form divergence over the face (no adjoint rows, see
+/// `fluid::seepage`) a row-by-row pressure mode there grows to 0.043 γw D at k = 1e-3 after
+/// 0.5 s; with them in the free water only 0.019 (0.008 at k = 1e-6), on both sides of the
+/// face 0.005 (0.006; measured).
 #[test]
 fn submerged_sand_free_to_move_stays_at_rest_on_its_buoyant_weight() {
     let mut steps = Vec::new();
@@ -385,8 +386,9 @@ fn terzaghi_column_takes_the_load_in_its_pore_water_at_the_soils_time_step() {
 
 /// The Terzaghi column at k = 1e-7 m/s for 0.2 s, where the drainage length √(c_v t) is a
 /// quarter of a spacing: the top's settlement stays below that of one spacing drained,
-/// dx Δσ/E_oed (the series gives 0.021 mm). Measured 0.065 mm against the bound's 0.074 mm;
-/// with the soil taking the projection's skeleton velocity by its correction alone (FLIP, no
+/// dx Δσ/E_oed (the series gives 0.021 mm). Measured 0.063 mm against the bound's 0.074 mm;
+/// with the soil's velocity gradient not normalised (`soil`: the loaded top row then reads half
+/// its strain rate and is that much softer) 0.098 mm; with the soil taking the projection's skeleton velocity by its correction alone (FLIP, no
 /// drag on the slip of its means from the skeleton velocity, `Coupling::correct_soil`) the soil
 /// slid through its pore water and the top settled 0.133 mm, 1.8 dx drained.
 #[test]
@@ -541,9 +543,10 @@ fn water_table_layer(k: f64, t_end: f64) -> [f64; 5] {
 /// carried to the dry sand beside the water (it then floats on the water's buoyancy too),
 /// σ'_v at the floor read 10% low; without the cut at the water's edge the dry sand read
 /// −394 Pa. Measured, not met: at k = 1e-6 the pore pressure at the floor drifts below
-/// hydrostatic, 0.10 γw D after 0.2 s (0.007 at k = 1e-3, within the 0.03), and σ'_v in
-/// the bottom row takes up what it loses (6% above σ'_geo; its total stress is within 2.2%); the
-/// bound 0.15 there only guards against the collapse (0.9), it is not the target.
+/// hydrostatic, 0.040 γw D after 0.2 s (0.10 while the position correction moved pore water;
+/// 0.007 at k = 1e-3, within the 0.03), and σ'_v in the bottom row takes up what it
+/// loses (1.7% above σ'_geo, 6% before); the bound 0.15 there only guards against the collapse
+/// (0.9), it is not the target.
 #[test]
 fn sand_with_a_water_table_stays_at_rest_on_its_dry_and_buoyant_weights() {
     for (k, p_bound) in [(1e-3, 0.03), (1e-6, 0.15)] {
