@@ -10,7 +10,7 @@
 //! density term removes them; the constraint below uses the kernel sum's own Jacobian and does.
 //! Interior particles are those with no free-surface particle (by ∇·r alone) within 2h, the same
 //! set the density error is measured on ([`super::density_error`]). One constraint per interior
-//! particle,
+//! particle that is not held (see below),
 //!
 //! ```text
 //! C_i(x) = Σ_j W_ij / S − 1 = 0     (over water and walls, with the self term; S = the full
@@ -23,19 +23,20 @@
 //! (J Jᵀ) λ = −C,   δx = Jᵀ λ,   (Jᵀλ)_k = Σ_j g_kj (λ_k + λ_j),   (J δx)_i = Σ_j g_ij·(δx_i − δx_j)
 //! ```
 //!
-//! with g_ij = ∇_i W_ij / S, λ = 0 off the constrained set and δx = 0 on the walls (they do not
-//! move). J Jᵀ is applied matrix-free, and CG with its diagonal as preconditioner stops at a
+//! with g_ij = ∇_i W_ij / S, λ = 0 off the constrained set and δx = 0 on the walls and the
+//! held particles (they do not move, and J Jᵀ is built so). J Jᵀ is applied matrix-free, and CG with its diagonal as preconditioner stops at a
 //! relative residual of [`CG_TOLERANCE`] or after [`CG_ITERATIONS`]: a loose solve, because the
 //! next step corrects what is left. Damped Jacobi sweeps instead (position-based fluids' own
 //! solver) converge slowly: on Martin & Moyce eight sweeps with ω = 0.5 left 0.016, and
 //! ω ≥ 0.8 oscillated (measured).
 //!
-//! Interior particles hold C_i = 0. The others (the free-surface band) carry a one-sided
+//! Interior particles that are not held hold C_i = 0. The others (the free-surface band) carry a one-sided
 //! constraint, C_i ≤ 0, active in a Gauss–Newton step when they read over-dense at its start: a
 //! truncated kernel under-reads the density there, so a band particle reading below ρ0 says
 //! nothing, but one reading above it is compressed (without it the interior's λ pulled band
 //! particles in unopposed, and a Buchner tank run at 0.01 m blew up). Every water
-//! particle moves but those held (pore water: the projection holds its volume, and a move
+//! particle moves but those held, which carry no constraint (the fluid stage holds all water
+//! with n < 1, in the soil and within 2h of it: the projection holds its volume, and a move
 //! without velocity would carry it through the grains as a seepage that no drag resists). A
 //! step ends when the worst constrained |C_i| is below the tolerance or after the
 //! given number of Gauss–Newton steps. The pairs are the step's neighbour list at x^n: a
@@ -87,7 +88,8 @@ pub struct CorrectionReport {
 struct ConstraintOperator<'a> {
     /// G_k = Σ_j g_kj over water and walls, per water particle.
     g_sum: Vec<Vector2<f64>>,
-    /// The water–water pairs of each water particle (CSR: `start`, `target`, `g`).
+    /// The pairs of each moving water particle with the moving water (CSR: `start`, `target`,
+    /// `g`); held particles, like walls, are only in `g_sum`.
     start: Vec<usize>,
     target: Vec<u32>,
     g: Vec<Vector2<f64>>,
@@ -96,8 +98,15 @@ struct ConstraintOperator<'a> {
 }
 
 impl<'a> ConstraintOperator<'a> {
-    /// From the pair gradients `g` of `nl` (water then walls as targets).
-    fn new(nl: &NeighbourList, g: &[Vector2<f64>], nw: usize, particle_of: &'a [usize]) -> Self {
+    /// From the pair gradients `g` of `nl` (water then walls as targets); `held` water does not
+    /// move (δx = 0, as on the walls).
+    fn new(
+        nl: &NeighbourList,
+        g: &[Vector2<f64>],
+        held: &[bool],
+        particle_of: &'a [usize],
+    ) -> Self {
+        let nw = held.len();
         let mut op = ConstraintOperator {
             g_sum: Vec::with_capacity(nw),
             start: Vec::with_capacity(nw + 1),
@@ -111,7 +120,7 @@ impl<'a> ConstraintOperator<'a> {
             let range = nl.start[i] as usize..nl.start[i + 1] as usize;
             for (&j, g) in nl.targets[range.clone()].iter().zip(&g[range]) {
                 sum += g;
-                if (j as usize) < nw {
+                if (j as usize) < nw && !held[i] && !held[j as usize] {
                     op.target.push(j);
                     op.g.push(*g);
                 }
@@ -130,7 +139,8 @@ impl<'a> ConstraintOperator<'a> {
             .zip(&self.g[range])
     }
 
-    /// δx = Jᵀ λ for every water particle: δx_k = G_k λ_k + Σ_{j water} g_kj λ_j.
+    /// δx = Jᵀ λ for every water particle: δx_k = G_k λ_k + Σ_{j moving water} g_kj λ_j (0 for
+    /// held k).
     fn moves(&self, lambda: &[f64]) -> Vec<Vector2<f64>> {
         let mut full = vec![0.0; self.g_sum.len()];
         for (&i, &l) in self.particle_of.iter().zip(lambda) {
@@ -243,7 +253,7 @@ pub fn correct(
                 kernel.grad(&x, x.norm()) * inv_s
             })
             .collect();
-        let operator = ConstraintOperator::new(nl, &g, nw, &particle_of);
+        let operator = ConstraintOperator::new(nl, &g, held, &particle_of);
         let Ok(jacobi) = Jacobi::from_diagonal(operator.diagonal()) else {
             // only neighbours exactly at the support's edge (∇W = 0) give a zero diagonal
             return report;
@@ -268,9 +278,6 @@ pub fn correct(
             .zip(moves)
             .enumerate()
             .for_each(|(i, (x, mut dr))| {
-                if held[i] {
-                    return;
-                }
                 let len = dr.norm();
                 if len > MAX_MOVE * dx {
                     dr *= MAX_MOVE * dx / len;
@@ -420,18 +427,17 @@ mod tests {
             &mut water, &walls, &nl, &interior, &kernel, s, 0.01, 4, 1e-4, &held,
         );
         println!("{report:?}");
+        // the constrained errors are the full kernel sums, the held particles' share included
         assert!(
-            report.error_before > 0.05 && report.error_after < 0.02,
+            report.error_before > 0.05 && report.error_after < 0.005,
             "{report:?}"
         );
         for (i, (a, b)) in start.iter().zip(&water).enumerate() {
-            assert_eq!(
-                held[i],
-                a == b,
-                "particle {i}: held {} moved {}",
-                held[i],
-                a != b
-            );
+            if held[i] {
+                assert_eq!(a, b, "held particle {i} moved");
+            } else if interior[i] {
+                assert_ne!(a, b, "interior particle {i} not moved");
+            }
         }
     }
 

@@ -9,8 +9,8 @@
 //! [`SCAN_BAND_TOP`] is also on the surface when the scan region on its open side is empty
 //! ([`scan_region_is_empty`]): wall particles fill the support of a particle in a corner, which
 //! then never falls below the threshold although air touches it. Last, a particle whose
-//! kernel-summed density (walls included) is below `free_surface_density_ratio` ρ0 (0.95 by
-//! default; the thesis's density criterion, Shao & Lo 2003, at a low ratio) is on the surface:
+//! kernel-summed density (walls included; for water with n < 1 the volume fractions instead,
+//! see [`super::seepage`]) is below `free_surface_density_ratio` ρ0 (0.95 by default; the thesis's density criterion, Shao & Lo 2003, at a low ratio) is on the surface:
 //! the thin front of a surge along the floor reads ∇·r near 2 but ρ 0.7–0.9 ρ0, and as an
 //! unknown it took the density-invariance term's suction (−60 kPa at the toe of the Buchner
 //! tank at 0.02 m, which stopped at 0.86 s). Measured with the ratio 0.95 against none (interior then: outside the free-surface band): Martin

@@ -10,7 +10,8 @@
 //! 2. geometry: kernel-summed density, position divergence ∇·r (free surface, see
 //!    [`free_surface`]) and concentration gradient ∇C (shifting); then, optionally, the
 //!    position-based density constraint ([`density_correction`]): the free water is moved
-//!    (pore water is not: the projection holds its volume), velocities unchanged, until the kernel-summed density of the interior (no particle within 2h on the
+//!    (water with n < 1, in the soil or within 2h of it, is not: the projection holds its
+//!    volume), velocities unchanged, until the kernel-summed density of the interior (no particle within 2h on the
 //!    surface by ∇·r alone) is within `density_correction_tolerance` of ρ0 and no band
 //!    particle's exceeds it (or after `density_correction_iterations` Gauss–Newton steps), and
 //!    the pairs and the geometry are computed again at the moved positions;

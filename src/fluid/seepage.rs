@@ -62,8 +62,9 @@
 //! corrector's M ∇π). With the difference form there, the free water over a soil face carries a
 //! row-by-row pressure mode that grows (measured on the free sand of the submerged layer and on
 //! the stiff Terzaghi column, `geosph validate coupling`); rows inside the soil or in open water
-//! keep the difference form, and water-only scenes have no such rows. Pore water is never moved
-//! by the position-based density constraint (`fluid::density_correction`): the projection's
+//! keep the difference form, and water-only scenes have no such rows. Water with n < 1 (pore
+//! water, and free water within 2h of the soil) is never moved by the position-based density
+//! constraint (`fluid::density_correction`): the projection's
 //! volume-fraction term holds its volume, and a move without velocity would be a seepage that
 //! no drag resists. Its free-surface density criterion reads the volume fractions,
 //! Σ_j (m_j/ρw) W_ij/(S dx²) + 1 − n_i, not the particle count: free water that has entered the

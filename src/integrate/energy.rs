@@ -12,8 +12,10 @@
 //! times its extent along gravity, the potential energy a slide can release).
 //!
 //! Not paired exactly, so left in G as small numerical terms: the explicit Jaumann update's
-//! O(Δt²) growth of the stress norm, and the wall pairs, whose velocity gradient uses the
-//! extrapolated wall velocity while their momentum uses the wall stress.
+//! O(Δt²) growth of the stress norm, the wall pairs, whose velocity gradient uses the
+//! extrapolated wall velocity while their momentum uses the wall stress, and the normalisation
+//! K⁻¹ of the velocity gradient where the kernel is cut (the stress power uses it, the momentum
+//! sweep's plain form does not).
 
 use crate::particles::{kinetic_energy, SoilSet};
 use crate::soil::MaterialModel;

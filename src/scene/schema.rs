@@ -205,7 +205,8 @@ pub struct FluidNumerics {
     #[serde(default = "default_free_surface_threshold")]
     pub free_surface_threshold: f64,
     /// A water particle is also on the free surface when its kernel-summed density (water and
-    /// wall neighbours) is below this fraction of ρ0: a film one or two particles thick on a
+    /// wall neighbours; in soil the volume fractions of water and grains) is below this
+    /// fraction of ρ0: a film one or two particles thick on a
     /// wall, whose support the walls fill, reads ∇·r near 2 (0 turns the test off).
     #[serde(default = "default_free_surface_density_ratio")]
     pub free_surface_density_ratio: f64,

@@ -28,10 +28,11 @@ use crate::particles::{SoilSet, WallSet};
 use nalgebra::{Matrix3, SMatrix, SVector};
 use rayon::prelude::*;
 
-/// Largest Frobenius norm of K_i⁻¹ for which the velocity gradient is normalised (K_i's
-/// smallest singular value above about 0.1; a particle on a flat free surface has |K⁻¹| ≈ 2.2,
-/// one in a corner ≈ 2.8).
-pub const MAX_NORMALISATION: f64 = 10.0;
+/// Largest Frobenius norm of K_i⁻¹ for which the velocity gradient is normalised. On the
+/// lattice (cubic spline, h = 1.2 dx) |K⁻¹| is 1.43 inside (√2/0.991), 2.39 on a flat free
+/// surface and 3.98 in a right-angled corner; sparser supports (a splash, a detached grain)
+/// keep the plain gradient rather than amplify it.
+pub const MAX_NORMALISATION: f64 = 5.0;
 
 /// Numerical parameters of the soil stage.
 #[derive(Clone, Debug)]
