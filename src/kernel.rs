@@ -73,14 +73,37 @@ impl<const D: usize> Kernel<D> {
     /// Σ_j W(|x_j|) over a full square lattice of spacing `dx` around a particle at its centre,
     /// the particle itself included (2D): the kernel sum of a particle with full support.
     pub fn lattice_sum(&self, dx: f64) -> f64 {
-        let reach = (self.support() / dx).ceil() as i64;
+        self.lattice_sum_at(dx, 0.0, 0.0)
+    }
+
+    /// Σ_j W(|x_j − δ|) over a square lattice x_j of spacing `dx`, δ = (ox, oy) dx.
+    fn lattice_sum_at(&self, dx: f64, ox: f64, oy: f64) -> f64 {
+        let reach = (self.support() / dx).ceil() as i64 + 1;
         let mut sum = 0.0;
         for i in -reach..=reach {
             for j in -reach..=reach {
-                sum += self.w(((i * i + j * j) as f64).sqrt() * dx);
+                sum += self.w(((i as f64 - ox).powi(2) + (j as f64 - oy).powi(2)).sqrt() * dx);
             }
         }
         sum
+    }
+
+    /// The range of the relative deviation 1 − S(δ)/S(0) of the lattice sum
+    /// S(δ) = Σ W(|x_ij − δ|) dx² at a point offset by δ from the lattice (sampled over the half
+    /// cell, where the lattice's symmetry puts every offset), as (largest deficit, largest
+    /// surplus): how far a full support's kernel sum strays between the lattice points (1.26e-3
+    /// low half-way along an edge, 4.0e-3 high at the cell's centre for the cubic spline at
+    /// h = 1.2 dx).
+    pub fn lattice_offset_range(&self, dx: f64) -> (f64, f64) {
+        let sum_at = |ox: f64, oy: f64| self.lattice_sum_at(dx, ox, oy);
+        let (full, samples) = (sum_at(0.0, 0.0), 10);
+        let offset = |k: i32| 0.5 * f64::from(k) / f64::from(samples);
+        (0..=samples)
+            .flat_map(|a| (0..=samples).map(move |b| (offset(a), offset(b))))
+            .map(|(ox, oy)| 1.0 - sum_at(ox, oy) / full)
+            .fold((0.0, 0.0), |(low, high), d| {
+                (f64::max(low, d), f64::max(high, -d))
+            })
     }
 
     /// W(r).

@@ -9,7 +9,12 @@
 //!
 //! - Porosity, an unnormalised kernel sum over the porous soil (a Shepard-normalised one would
 //!   smear the soil up to 2h past each face): n_i = 1 − Σ_s (m_s/ρs) W_is / (S dx²), with S dx²
-//!   the lattice's Σ W dx² (≈ 1), so that a particle inside the soil reads its material's n.
+//!   the lattice's Σ W dx² (≈ 1), so that a particle inside the soil reads its material's n;
+//!   where the soil fills the support, against the soil's own cell sum Σ_s (m_s/ρ_s) W_is
+//!   instead ([`Coupling::support_sum`]), so that pore water between the soil's lattice points
+//!   (seepage moves it there) does not read the solid up to 2.4e-3 off: the projection's
+//!   volume-fraction term would take that for a volume error and compress the mixture (it did,
+//!   on the Terzaghi column).
 //!   Wall particles beside porous soil carry its solid fraction in this sum ((1 − n) dx² of the
 //!   soil particle at their mirror image across the wall face), or pore water by a wall would
 //!   see the grains only on one side
@@ -73,6 +78,9 @@ pub struct Coupling {
     kernel: Kernel<2>,
     /// S dx², the kernel sum Σ W dx² of a particle with full support on the lattice.
     full_support: f64,
+    /// (ε₋, ε₊), how far a full support's kernel sum reads low and high between lattice points
+    /// ([`Kernel::lattice_offset_range`]).
+    offset_range: (f64, f64),
     /// dx², the volume of a lattice cell.
     cell: f64,
     /// Pore constants of each material (`None` for a dry one).
@@ -135,6 +143,7 @@ impl Coupling {
         Some(Coupling {
             kernel,
             full_support: kernel.lattice_sum(dx) * dx * dx,
+            offset_range: kernel.lattice_offset_range(dx),
             cell: dx * dx,
             pores,
             unit_weight: scene.case.water_material.density * (g[0] * g[0] + g[1] * g[1]).sqrt(),
@@ -305,6 +314,26 @@ impl Coupling {
             .unzip()
     }
 
+    /// The sum the solid fraction Σ_s (m_s/ρs) W_is is measured against, given the soil's cell
+    /// sum C = Σ_s (m_s/ρ_s) W_is (ρ_s the soil particle's density, m_s/ρ_s its share of the
+    /// mixture's volume) and d = 1 − C/(S dx²): C itself where the soil fills the support
+    /// (−ε₊ ≤ d ≤ ε₋, the kernel's [`Kernel::lattice_offset_range`], wherever the water sits on
+    /// the soil's lattice), S dx² where the support is cut (d > 2ε₋: a face, a wall, a distorted
+    /// lattice; or d < −2ε₊), linear in between. A water particle between the soil's lattice
+    /// points then reads its material's n (the bare Σ_s (m_s/ρs) W_is/(S dx²) is off by up to
+    /// (1 − n) ε₊, 2.4e-3 at n = 0.4 with the cubic spline at h = 1.2 dx), a compressed skeleton
+    /// its true solid fraction (C does not change when the lattice is compressed, the solid's sum
+    /// does), and a face the bare sum.
+    fn support_sum(&self, cells: f64) -> f64 {
+        let d = 1.0 - cells / self.full_support;
+        let (low, high) = self.offset_range;
+        let share = match d > 0.0 {
+            true => (2.0 * low - d) / low,
+            false => (2.0 * high + d) / high,
+        };
+        self.full_support * (1.0 - share.clamp(0.0, 1.0) * d)
+    }
+
     /// What the soil gives a water particle at `x` with soil neighbours `near_soil` and wall
     /// neighbours `near_walls`.
     fn skeleton_at(
@@ -317,6 +346,7 @@ impl Coupling {
         time: f64,
     ) -> AtWater {
         let (mut solid, mut weight, mut k0, mut n0, mut rho_s) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut cells = 0.0;
         let (mut velocity, mut all_held) = (Vector2::zeros(), true);
         for &s in near_soil {
             let s = s as usize;
@@ -325,6 +355,7 @@ impl Coupling {
             };
             let w = self.kernel.w((x - soil.position[s]).norm());
             solid += soil.mass[s] / p.grain_density * w;
+            cells += soil.mass[s] / soil.density[s] * w;
             weight += w;
             k0 += w * p.hydraulic_conductivity;
             n0 += w * p.porosity;
@@ -337,7 +368,7 @@ impl Coupling {
             let wall_solid = (1.0 - walls.porosity[b]) * self.cell;
             solid += wall_solid * self.kernel.w((x - walls.position[b]).norm());
         }
-        let n = (1.0 - solid / self.full_support).clamp(MIN_POROSITY, 1.0);
+        let n = (1.0 - solid / self.support_sum(cells)).clamp(MIN_POROSITY, 1.0);
         let mut at = AtWater {
             porosity: n,
             drag: 0.0,
