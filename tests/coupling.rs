@@ -675,18 +675,17 @@ fn the_drag_stops_an_odd_even_soil_motion_that_the_projection_cannot_see() {
 
 /// Pore water between the soil's lattice points reads its material's porosity: the bare kernel
 /// sum of the solid, Σ_s (m_s/ρs) W_is/(S dx²), is off by up to (1 − n) ε there (ε the kernel's
-/// lattice sum's largest deviation between lattice points, 4.0e-3 for the cubic spline at
-/// h = 1.2 dx), which the projection's
-/// volume-fraction term takes for a volume error (it compressed the Terzaghi column's mixture
-/// by 10–17% of its settlement). A face keeps the bare sum: the water just above the sand reads
-/// it to rounding.
+/// lattice sum's largest deviation between lattice points, 1.26e-3 low half-way along an edge
+/// and 4.0e-3 high at a cell's centre for the cubic spline at h = 1.2 dx), which the
+/// projection's volume-fraction term takes for a volume error (it compressed the Terzaghi
+/// column's mixture). Offsets on both sides of the range; a face keeps the bare sum: the water
+/// just above the sand reads it to rounding.
 #[test]
 fn pore_water_between_the_soils_lattice_points_reads_its_materials_porosity() {
     use geosph::kernel::Kernel;
-    let mut sim = Simulation::new(common::shipped("submerged_layer", &[])).unwrap();
-    let dx = sim.spacing();
-    let kind = sim.scene.case.numerics.kernel;
-    let kernel = Kernel::<2>::new(kind, sim.scene.smoothing_length());
+    let scene = common::shipped("submerged_layer", &[]);
+    let kernel = Kernel::<2>::new(scene.case.numerics.kernel, scene.smoothing_length());
+    let dx = scene.spacing();
     let (low, high) = kernel.lattice_offset_range(dx);
     assert!(low > 1.1e-3 && low < 1.4e-3, "cubic spline deficit {low}");
     assert!(
@@ -694,58 +693,60 @@ fn pore_water_between_the_soils_lattice_points_reads_its_materials_porosity() {
         "cubic spline surplus {high}"
     );
     let full = kernel.lattice_sum(dx) * dx * dx;
-    // the bare sum at water particle i
-    let bare = |sim: &Simulation, i: usize| {
-        let x = sim.water.position[i];
-        let solid: f64 = (0..sim.soil.len())
-            .map(|s| 0.6 * dx * dx * kernel.w((x - sim.soil.position[s]).norm()))
-            .sum();
-        1.0 - solid / full
-    };
-    let offset = nalgebra::Vector2::new(0.5 * dx, 0.25 * dx);
-    for x in sim.water.position.iter_mut() {
-        *x += offset;
-    }
-    let update = |sim: &mut Simulation| {
+    // (offset in dx, the bare sum's |n − 0.4| there: (1 − n) times the lattice sum's deviation)
+    for ((ox, oy), artefact) in [
+        ((0.5, 0.0), 0.6 * 1.16e-3),
+        ((0.5, 0.25), 0.6 * 1.62e-3),
+        ((0.5, 0.5), 0.6 * 3.96e-3),
+    ] {
+        let mut sim = Simulation::new(common::shipped("submerged_layer", &[])).unwrap();
+        let bare = |sim: &Simulation, i: usize| {
+            let x = sim.water.position[i];
+            let solid: f64 = (0..sim.soil.len())
+                .map(|s| 0.6 * dx * dx * kernel.w((x - sim.soil.position[s]).norm()))
+                .sum();
+            1.0 - solid / full
+        };
+        let offset = nalgebra::Vector2::new(ox * dx, oy * dx);
+        for x in sim.water.position.iter_mut() {
+            *x += offset;
+        }
         let c = sim.coupling.as_mut().unwrap();
         c.update(&mut sim.water, &mut sim.soil, &sim.walls, (0.0, 1e-4));
-    };
-    update(&mut sim);
-    let (deep, face): (Vec<usize>, Vec<usize>) = {
-        let y = |i: usize| sim.water.position[i].y;
-        let x = |i: usize| sim.water.position[i].x;
-        let inside = |i: usize| x(i) > 0.1 && x(i) < 0.3;
-        (
-            (0..sim.water.len())
-                .filter(|&i| inside(i) && y(i) > 0.06 && y(i) < 0.14)
-                .collect(),
-            (0..sim.water.len())
-                .filter(|&i| inside(i) && (y(i) - 0.2 - 0.75 * dx).abs() < 0.1 * dx)
-                .collect(),
-        )
-    };
-    assert!(!deep.is_empty() && !face.is_empty());
-    let worst_deep = (deep.iter())
-        .map(|&i| (sim.water.porosity[i] - 0.4).abs())
-        .fold(0.0, f64::max);
-    let bare_deep = (deep.iter())
-        .map(|&i| (bare(&sim, i) - 0.4).abs())
-        .fold(0.0, f64::max);
-    let worst_face = (face.iter())
-        .map(|&i| (sim.water.porosity[i] - bare(&sim, i)).abs())
-        .fold(0.0, f64::max);
-    println!(
-        "offset pore water: |n − 0.4| ≤ {worst_deep:.1e} (bare sum {bare_deep:.1e}); \
-         face against the bare sum {worst_face:.1e}"
-    );
-    assert!(worst_deep < 1e-9, "deep pore water n off by {worst_deep}");
-    // (1 − n) times the deviation at this offset, 1.6e-3 by the lattice sum
-    assert!(
-        bare_deep > 5e-4,
-        "the bare sum is off by {bare_deep}: no artefact to see"
-    );
-    assert!(
-        worst_face < 1e-12,
-        "face row off the bare sum by {worst_face}"
-    );
+        let (w, first_above) = (&sim.water, 0.2 + (0.5 + oy) * dx);
+        let inside = |i: usize| w.position[i].x > 0.1 && w.position[i].x < 0.3;
+        let deep: Vec<usize> = (0..w.len())
+            .filter(|&i| inside(i) && w.position[i].y > 0.06 && w.position[i].y < 0.14)
+            .collect();
+        let face: Vec<usize> = (0..w.len())
+            .filter(|&i| inside(i) && (w.position[i].y - first_above).abs() < 0.1 * dx)
+            .collect();
+        assert!(!deep.is_empty() && !face.is_empty());
+        let worst = |ids: &[usize], reference: &dyn Fn(usize) -> f64| {
+            (ids.iter())
+                .map(|&i| (w.porosity[i] - reference(i)).abs())
+                .fold(0.0, f64::max)
+        };
+        let worst_deep = worst(&deep, &|_| 0.4);
+        let bare_deep = (deep.iter())
+            .map(|&i| (bare(&sim, i) - 0.4).abs())
+            .fold(0.0, f64::max);
+        let worst_face = worst(&face, &|i| bare(&sim, i));
+        println!(
+            "pore water offset ({ox}, {oy}) dx: |n − 0.4| ≤ {worst_deep:.1e} (bare sum {bare_deep:.1e}); \
+             face against the bare sum {worst_face:.1e}"
+        );
+        assert!(
+            worst_deep < 1e-9,
+            "offset ({ox}, {oy}): n off by {worst_deep}"
+        );
+        assert!(
+            (bare_deep / artefact - 1.0).abs() < 0.05,
+            "offset ({ox}, {oy}): the bare sum is off by {bare_deep}, not {artefact}"
+        );
+        assert!(
+            worst_face < 1e-12,
+            "offset ({ox}, {oy}): face off the bare sum by {worst_face}"
+        );
+    }
 }

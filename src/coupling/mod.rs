@@ -314,24 +314,34 @@ impl Coupling {
             .unzip()
     }
 
-    /// The sum the solid fraction Σ_s (m_s/ρs) W_is is measured against, given the soil's cell
-    /// sum C = Σ_s (m_s/ρ_s) W_is (ρ_s the soil particle's density, m_s/ρ_s its share of the
-    /// mixture's volume) and d = 1 − C/(S dx²): C itself where the soil fills the support
-    /// (−ε₊ ≤ d ≤ ε₋, the kernel's [`Kernel::lattice_offset_range`], wherever the water sits on
-    /// the soil's lattice), S dx² where the support is cut (d > 2ε₋: a face, a wall, a distorted
-    /// lattice; or d < −2ε₊), linear in between. A water particle between the soil's lattice
-    /// points then reads its material's n (the bare Σ_s (m_s/ρs) W_is/(S dx²) is off by up to
-    /// (1 − n) ε₊, 2.4e-3 at n = 0.4 with the cubic spline at h = 1.2 dx), a compressed skeleton
-    /// its true solid fraction (C does not change when the lattice is compressed, the solid's sum
-    /// does), and a face the bare sum.
+    /// The sum the solid fraction Σ_s (m_s/ρs) W_is is measured against, given the cell sum
+    /// C = Σ_s V_s W_is over the porous soil (V_s = m_s/ρ_s the soil particle's volume in the
+    /// mixture, ρ_s its continuity density; walls do not count) and d = 1 − C/(S dx²): C itself
+    /// where the soil fills the support (−ε₊ ≤ d ≤ ε₋, the kernel's
+    /// [`Kernel::lattice_offset_range`], wherever the water sits on the soil's lattice), S dx²
+    /// where the support is cut (d > 2ε₋: a face, a wall, a distorted lattice; or d < −2ε₊), the weight of
+    /// C linear in d in between. A water particle between the soil's lattice points then reads
+    /// its material's n (the bare Σ_s (m_s/ρs) W_is/(S dx²) is off by up to (1 − n) ε₊, 2.4e-3 at
+    /// n = 0.4 with the cubic spline at h = 1.2 dx), a uniformly compressed skeleton its true
+    /// solid fraction (solid/C is (1 − n)/(1 − ε_v) at a volumetric strain ε_v, C staying the
+    /// lattice sum), and a face the bare sum.
     fn support_sum(&self, cells: f64) -> f64 {
         let d = 1.0 - cells / self.full_support;
         let (low, high) = self.offset_range;
-        let share = match d > 0.0 {
-            true => (2.0 * low - d) / low,
-            false => (2.0 * high + d) / high,
+        // how far d lies beyond the lattice's own range, and the width of the ramp there
+        let (beyond, width) = if d > 0.0 {
+            (d - low, low)
+        } else {
+            (-d - high, high)
         };
-        self.full_support * (1.0 - share.clamp(0.0, 1.0) * d)
+        let share = if beyond <= 0.0 {
+            1.0
+        } else if beyond >= width {
+            0.0
+        } else {
+            1.0 - beyond / width
+        };
+        self.full_support * (1.0 - share * d)
     }
 
     /// What the soil gives a water particle at `x` with soil neighbours `near_soil` and wall
