@@ -8,7 +8,7 @@
 //! With q = r/h, `w(r)` returns W and `dw_dr(r)` returns ∂W/∂r, so that the gradient with respect
 //! to the first particle is ∇_i W_ij = (∂W/∂r) x_ij / r with x_ij = x_i − x_j.
 
-use nalgebra::SVector;
+use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 /// Which kernel a case uses (chosen in the case file).
@@ -184,6 +184,23 @@ impl<const D: usize> Kernel<D> {
                 }
             }
     }
+}
+
+/// Largest Frobenius norm of K⁻¹ for which [`gradient_correction`] corrects. On the lattice
+/// (cubic spline, h = 1.2 dx) |K⁻¹| is 1.43 inside (√2/0.991), 2.39 on a flat free surface and
+/// 3.98 in a right-angled corner; sparser supports (a splash, a detached grain, a thin jet)
+/// keep the plain gradient rather than amplify it.
+pub const MAX_CORRECTION: f64 = 5.0;
+
+/// The kernel-gradient correction K_i⁻¹ of the moment K_i = Σ_j V_j (x_j − x_i) ⊗ ∇_i W_ij
+/// (Bonet & Lok 1999, Comput. Methods Appl. Mech. Eng. 180:97; the normalisation of Randles &
+/// Libersky 1996, Comput. Methods Appl. Mech. Eng. 139:375): Σ_j V_j (f_j − f_i) ⊗ ∇_i W_ij K_i⁻¹
+/// reads a linear field f exactly on a cut support. The identity where K_i is near singular
+/// (|K_i⁻¹| ≥ [`MAX_CORRECTION`]).
+pub fn gradient_correction<const D: usize>(moment: &SMatrix<f64, D, D>) -> SMatrix<f64, D, D> {
+    (moment.try_inverse())
+        .filter(|inverse| inverse.norm() < MAX_CORRECTION)
+        .unwrap_or_else(SMatrix::identity)
 }
 
 /// A Shepard (normalised) kernel average f̄ = Σ_j f_j w_j / Σ_j w_j (Shepard 1968), with w_j

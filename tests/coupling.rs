@@ -325,37 +325,39 @@ fn submerged_sand_free_to_move_stays_at_rest_on_its_buoyant_weight() {
 }
 
 /// The Terzaghi column's first 0.02 s (T_v = 0.027) at three conductivities: under the sudden
-/// 50 kPa load the pore water carries it (excess pore pressure at mid-depth within 3% of the
-/// load at k = 1e-3 m/s, where the series still gives u/u0 = 0.9995), and the time step is the
+/// 50 kPa load the pore water carries it (excess pore pressure 0.8 m below the drained top within
+/// 3% of the load at k = 1e-3 m/s, where the series still gives u/u0 = 0.9994; at mid-depth it
+/// has drained to 0.967 by then), and the time step is the
 /// soil's whatever k (within 10% from 1e-3 to 1e-7 m/s: the drag is implicit). The full
 /// consolidation is `geosph validate coupling`.
 #[test]
 fn terzaghi_column_takes_the_load_in_its_pore_water_at_the_soils_time_step() {
+    const DEEP: f64 = 0.2; // m above the floor, 0.8 m below the drained top
     let mut steps = Vec::new();
     for k in [1e-3, 1e-5, 1e-7] {
         let set = format!("material.0.hydraulic_conductivity={k}");
         let mut sim = Simulation::new(common::shipped("terzaghi_consolidation", &[&set])).unwrap();
         assert!(sim.advance_to(0.02).is_ok(), "k = {k}: the column stopped");
         let w = &sim.water;
-        let mid: Vec<usize> = (0..w.len())
-            .filter(|&i| (w.position[i].y - 0.5).abs() < 0.011)
+        let deep: Vec<usize> = (0..w.len())
+            .filter(|&i| (w.position[i].y - DEEP).abs() < 0.011)
             .collect();
         let surface = w.position.iter().map(|x| x.y).fold(f64::MIN, f64::max) + 0.01;
-        let excess = mid
+        let excess = deep
             .iter()
             .map(|&i| w.pressure[i] - GAMMA_W * (surface - w.position[i].y))
             .sum::<f64>()
-            / mid.len() as f64;
+            / deep.len() as f64;
         let s = &sim.soil;
-        let soil_mid: Vec<usize> = (0..s.len())
-            .filter(|&i| (s.position[i].y - 0.5).abs() < 0.011)
+        let soil_deep: Vec<usize> = (0..s.len())
+            .filter(|&i| (s.position[i].y - DEEP).abs() < 0.011)
             .collect();
-        let soil_excess = (soil_mid.iter())
+        let soil_excess = (soil_deep.iter())
             .map(|&i| s.excess_pore_pressure[i])
             .sum::<f64>()
-            / soil_mid.len() as f64;
+            / soil_deep.len() as f64;
         println!(
-            "Terzaghi k = {k}: mid-depth excess pore pressure {:.4} Δσ (the soil's field \
+            "Terzaghi k = {k}: excess pore pressure 0.8 m deep {:.4} Δσ (the soil's field \
              {:.4}), dt_min {:.3e} s",
             excess / 5e4,
             soil_excess / 5e4,

@@ -1,9 +1,11 @@
 //! A linear elastic column brought to rest by the gravity ramp, in a box of free-slip walls:
-//! σ_yy = −ρ g d (d from the free surface) and σ_xx/σ_yy = ν/(1 − ν).
+//! σ_yy = −ρ g d (d from the free surface) and σ_xx/σ_yy = ν/(1 − ν); under a surface load p,
+//! σ_yy = −(p + ρ g d): free-slip walls carry none of it.
 
 mod common;
 
 use geosph::integrate::Simulation;
+use geosph::kernel::{Kernel, KernelKind};
 use geosph::scene::Scene;
 
 const COLUMN: &str = r#"
@@ -45,22 +47,75 @@ normal = [-1.0, 0.0]
 slip = "free_slip"
 "#;
 
-#[test]
-fn settled_column_carries_its_weight() {
-    let dir = common::temp_dir("column");
-    let path = common::write_case(&dir, "column", COLUMN);
+/// A 0.2 m × 1.0 m stiffer column (E = 10 MPa) under a 50 kPa surface load, at 2 cm.
+const LOADED: &str = r#"
+[time]
+end = 1e-3
+output_interval = 1e-3
+[numerics]
+spacing = 0.02
+[initial_stress]
+kind = "gravity_ramp"
+ramp_time = 0.2
+settle_time = 0.6
+[[material]]
+name = "elastic"
+model = "linear_elastic"
+density = 1590.0
+youngs_modulus = 1e7
+poisson_ratio = 0.3
+[[soil]]
+material = "elastic"
+shape = "rectangle"
+min = [0.0, 0.0]
+max = [0.2, 1.0]
+[[load]]
+kind = "surface"
+pressure = 5.0e4
+x_min = 0.0
+x_max = 0.2
+[[wall]]
+shape = "box"
+min = [-0.08, -0.08]
+max = [0.28, 0.0]
+normal = [0.0, 1.0]
+slip = "free_slip"
+[[wall]]
+shape = "box"
+min = [-0.08, 0.0]
+max = [0.0, 1.2]
+normal = [1.0, 0.0]
+slip = "free_slip"
+[[wall]]
+shape = "box"
+min = [0.2, 0.0]
+max = [0.28, 1.2]
+normal = [-1.0, 0.0]
+slip = "free_slip"
+"#;
+
+/// The column of `text` settled under the gravity ramp, and the height of its surface.
+fn settled(name: &str, text: &str) -> (Simulation, f64) {
+    let dir = common::temp_dir(name);
+    let path = common::write_case(&dir, name, text);
     let mut sim = Simulation::new(Scene::load(&path, &[]).unwrap()).unwrap();
     sim.settle_under_gravity(|_, _| {}).unwrap();
     let ramp = sim.ramp.unwrap();
     assert!(ramp.kinetic_energy_ratio < 0.05, "settled: {ramp:?}");
-    let (rho, g, height, dx, nu) = (2000.0, 9.81, 1.0, 0.05, 0.3);
     let top = sim
         .soil
         .position
         .iter()
         .map(|x| x.y)
         .fold(f64::MIN, f64::max)
-        + 0.5 * dx;
+        + 0.5 * sim.spacing();
+    (sim, top)
+}
+
+#[test]
+fn settled_column_carries_its_weight() {
+    let (sim, top) = settled("column", COLUMN);
+    let (rho, g, height, dx, nu) = (2000.0, 9.81, 1.0, 0.05, 0.3);
     let mut worst: f64 = 0.0;
     let (mut ratio_sum, mut count) = (0.0, 0);
     for (x, s) in sim.soil.position.iter().zip(&sim.soil.stress) {
@@ -79,5 +134,33 @@ fn settled_column_carries_its_weight() {
     assert!(
         (ratio - k0).abs() <= 0.05 * k0,
         "σxx/σyy = {ratio:.4}, expected {k0:.4}"
+    );
+}
+
+/// The stress that passes a force across a lattice row is the force over the kernel's gradient
+/// moment M = Σ_j V_j (y_j²/r_j)(−W'(r_j)) (0.991 for the cubic spline at h = 1.2 dx, 1 in the
+/// continuum): the symmetric stress divergence reads σ_yy M = −(p + ρ g d). The wall particles
+/// beside the surface load stand for the mirror of empty space; counted as soil (before they
+/// were weighted by their stress share) they pushed the top rows down, and σ_yy M/(p + ρ g d)
+/// read 1.022 (this test measured it; 1.004 weighted).
+#[test]
+fn a_loaded_column_passes_its_load_to_the_floor() {
+    let (sim, top) = settled("loaded-column", LOADED);
+    let (rho, g, p, dx) = (1590.0, 9.81, 5.0e4, 0.02);
+    let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);
+    let moment: f64 = (-4..=4)
+        .flat_map(|a| (-4..=4).map(move |b| (a as f64 * dx, b as f64 * dx)))
+        .map(|(x, y): (f64, f64)| (x.hypot(y), y))
+        .filter(|&(r, _)| r > 0.0)
+        .map(|(r, y)| dx * dx * y * y / r * -kernel.dw_dr(r))
+        .sum();
+    let ratios: Vec<f64> = (sim.soil.position.iter().zip(&sim.soil.stress))
+        .filter(|(x, _)| top - x.y > 3.0 * dx)
+        .map(|(x, s)| -s[(1, 1)] * moment / (p + rho * g * (top - x.y)))
+        .collect();
+    let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+    assert!(
+        (mean - 1.0).abs() <= 0.01,
+        "σ_yy M/(p + ρgd) = {mean:.4} below the top three layers (M = {moment:.4})"
     );
 }

@@ -140,12 +140,18 @@ pub fn extrapolate_wall_stress<const D: usize>(
             sigma
         },
     );
+    let mut share = std::mem::take(&mut walls.stress_share);
+    share.resize(walls.len(), 1.0);
     if let Some(up) = (-gravity).try_normalize(0.0) {
-        let share = |b: usize| beside_soil(walls, b, soil, wall_to_soil, &up, dx);
-        stress
+        share
             .par_iter_mut()
             .enumerate()
-            .for_each(|(b, sigma)| *sigma *= share(b));
+            .for_each(|(b, s)| *s = beside_soil(walls, b, soil, wall_to_soil, &up, dx));
+    } else {
+        share.fill(1.0);
+    }
+    for (sigma, s) in stress.iter_mut().zip(&share) {
+        *sigma *= *s;
     }
     for ((sigma, n), slip) in stress.iter_mut().zip(&walls.normal).zip(&walls.slip) {
         if *slip == Slip::FreeSlip {
@@ -155,7 +161,7 @@ pub fn extrapolate_wall_stress<const D: usize>(
             *sigma = r * *sigma * r;
         }
     }
-    walls.stress = stress;
+    (walls.stress, walls.stress_share) = (stress, share);
 }
 
 /// The share of the soil's stress that wall particle `b` carries: 1 up to half a spacing above
@@ -164,7 +170,10 @@ pub fn extrapolate_wall_stress<const D: usize>(
 /// up). Above the soil's surface a wall particle has no soil at its mirror image; with the
 /// Shepard mean alone it copies the top rows' stress and loads them like an overburden
 /// (measured: a 0.2 m wide saturated column under a 50 kPa surface load lost 0.058 of the load
-/// from its floor to its side walls, and its pore pressure read 1.06 times the load). With no
+/// from its floor to its side walls, and its pore pressure read 1.06 times the load); with its
+/// stress scaled but its pair kept at full weight, the soil particle's own stress pushed against
+/// it and the top rows took the walls' push as an extra load (a 0.2 m wide column read σ_yy
+/// 2.2% high, `tests/geostatic_column.rs`), so the soil's wall pairs take the share too. With no
 /// gravity there is no up and the rule is off (as at a gravity ramp's first step, where the
 /// soil starts free of stress).
 fn beside_soil<const D: usize>(

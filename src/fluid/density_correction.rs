@@ -103,10 +103,10 @@ impl<'a> ConstraintOperator<'a> {
     fn new(
         nl: &NeighbourList,
         g: &[Vector2<f64>],
-        held: &[bool],
+        held: &(dyn Fn(usize) -> bool + Sync),
         particle_of: &'a [usize],
     ) -> Self {
-        let nw = held.len();
+        let nw = nl.start.len() - 1;
         let mut op = ConstraintOperator {
             g_sum: Vec::with_capacity(nw),
             start: Vec::with_capacity(nw + 1),
@@ -120,7 +120,7 @@ impl<'a> ConstraintOperator<'a> {
             let range = nl.start[i] as usize..nl.start[i + 1] as usize;
             for (&j, g) in nl.targets[range.clone()].iter().zip(&g[range]) {
                 sum += g;
-                if (j as usize) < nw && !held[i] && !held[j as usize] {
+                if (j as usize) < nw && !held(i) && !held(j as usize) {
                     op.target.push(j);
                     op.g.push(*g);
                 }
@@ -205,7 +205,7 @@ pub fn correct(
     dx: f64,
     max_steps: u32,
     tolerance: f64,
-    held: &[bool],
+    held: &(dyn Fn(usize) -> bool + Sync),
 ) -> CorrectionReport {
     let nw = positions.len();
     let row_of_pair = nl.pair_rows();
@@ -233,7 +233,7 @@ pub fn correct(
         // interior particles hold ρ0; the others only may not exceed it (a particle without
         // neighbours has nothing to move against); held ones are left alone
         let particle_of: Vec<usize> = (0..nw)
-            .filter(|&i| (interior[i] || residual[i] > 0.0) && !held[i] && !nl.of(i).is_empty())
+            .filter(|&i| (interior[i] || residual[i] > 0.0) && !held(i) && !nl.of(i).is_empty())
             .collect();
         let error = particle_of
             .iter()
@@ -348,9 +348,17 @@ mod tests {
         let nodes: Vec<Vector2<f64>> = water.iter().chain(&walls.position).copied().collect();
         let grid = CellGrid::new(&nodes, kernel.support());
         let nl = NeighbourList::build(&water, &grid, &nodes, kernel.support(), true);
-        let held = vec![false; water.len()];
         let report = correct(
-            &mut water, &walls, &nl, &interior, &kernel, s, 0.01, steps, 1e-4, &held,
+            &mut water,
+            &walls,
+            &nl,
+            &interior,
+            &kernel,
+            s,
+            0.01,
+            steps,
+            1e-4,
+            &|_| false,
         );
         (report, start, water)
     }
@@ -398,9 +406,17 @@ mod tests {
         let before = density(&water, squeezed);
         let far = 15 * 16 + 1;
         let far_at = water[far];
-        let held = vec![false; water.len()];
         let report = correct(
-            &mut water, &walls, &nl, &interior, &kernel, s, 0.01, 4, 1e-3, &held,
+            &mut water,
+            &walls,
+            &nl,
+            &interior,
+            &kernel,
+            s,
+            0.01,
+            4,
+            1e-3,
+            &|_| false,
         );
         let after = density(&water, squeezed);
         println!("{report:?}: squeezed particle {before:.4} -> {after:.4} ρ0");
@@ -419,7 +435,7 @@ mod tests {
         // keep their positions, the others are still brought back to ρ0 around them
         let (mut water, walls, interior, kernel, s) = jittered_block(0.1);
         let start = water.clone();
-        let held: Vec<bool> = (0..water.len()).map(|i| i < 8 * 16).collect();
+        let held = |i: usize| i < 8 * 16;
         let nodes: Vec<Vector2<f64>> = water.iter().chain(&walls.position).copied().collect();
         let grid = CellGrid::new(&nodes, kernel.support());
         let nl = NeighbourList::build(&water, &grid, &nodes, kernel.support(), true);
@@ -433,7 +449,7 @@ mod tests {
             "{report:?}"
         );
         for (i, (a, b)) in start.iter().zip(&water).enumerate() {
-            if held[i] {
+            if held(i) {
                 assert_eq!(a, b, "held particle {i} moved");
             } else if interior[i] {
                 assert_ne!(a, b, "interior particle {i} not moved");

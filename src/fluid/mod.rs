@@ -91,7 +91,7 @@ mod state;
 pub mod walls;
 
 use crate::boundary;
-use crate::kernel::Kernel;
+use crate::kernel::{self, Kernel};
 use crate::linsolve::{
     cholesky_solve, CgOptions, CgWorkspace, CsrMatrix, Ic0, LinsolveError, Preconditioner,
     MIC0_RELAXATION,
@@ -251,7 +251,7 @@ struct Geometry {
     /// surface normal.
     grad_c_plain: Vector2<f64>,
     /// Kernel-gradient correction L_i = (Σ_j V_j x_ji ⊗ ∇_i W_ij)⁻¹ (Bonet & Lok 1999), the
-    /// identity where that matrix is near singular.
+    /// identity where that matrix is near singular ([`kernel::gradient_correction`]).
     correction: Matrix2<f64>,
     /// Distance in front of the nearest wall face among the wall neighbours (∞ without any).
     wall_face: f64,
@@ -332,11 +332,7 @@ fn geometry_of(
                 geo.grad_c += pk.grad * (vol * pairing);
                 geo.grad_c_plain += pk.grad * vol;
             }
-            // a near-singular matrix (a lone particle or a thin jet): no correction
-            geo.correction = match m.try_inverse() {
-                Some(inv) if m.determinant() > 0.1 => inv,
-                _ => Matrix2::identity(),
-            };
+            geo.correction = kernel::gradient_correction(&m);
             geo
         })
         .collect()
@@ -776,7 +772,7 @@ impl FluidStage {
         // pore water (n < 1) is held by the projection alone, and not moved: a move without
         // velocity would carry it through the grains (the constraint counts particles, not
         // volume fractions)
-        let pore: Vec<bool> = water.porosity.iter().map(|&n| n < 1.0).collect();
+        let porosity = &water.porosity;
         let report = density_correction::correct(
             &mut water.position,
             walls,
@@ -787,7 +783,7 @@ impl FluidStage {
             self.spacing,
             self.options.density_correction_iterations,
             self.options.density_correction_tolerance,
-            &pore,
+            &|i| porosity[i] < 1.0,
         );
         self.correction.gauss_newton_steps += u64::from(report.steps);
         self.correction.cg_iterations += report.cg_iterations;

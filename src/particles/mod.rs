@@ -138,6 +138,10 @@ pub struct WallSet<const D: usize> {
     pub stress: Vec<Matrix3<f64>>,
     /// Velocity extrapolated from the neighbouring soil each step (free-slip walls).
     pub velocity: Vec<SVector<f64, D>>,
+    /// How much soil the mirror image a wall particle stands for holds, refreshed with the
+    /// stress: 1 beside and below the soil, 0 a spacing above its surface (the mirror of empty
+    /// space). The soil's wall pairs are weighted by it.
+    pub stress_share: Vec<f64>,
     /// Porosity of the mixture cell a wall particle stands for: 1, or that of the porous soil
     /// beside it (set by the coupling), so that pore water by a wall sees grains on both sides.
     pub porosity: Vec<f64>,
@@ -175,6 +179,7 @@ impl<const D: usize> WallSet<D> {
         retain(&mut walls.slip, &keep);
         retain(&mut walls.stress, &keep);
         retain(&mut walls.velocity, &keep);
+        retain(&mut walls.stress_share, &keep);
         retain(&mut walls.porosity, &keep);
         retain(&mut walls.sieve, &keep);
         retain(&mut walls.id, &keep);
@@ -190,6 +195,7 @@ impl<const D: usize> WallSet<D> {
         self.slip.push(slip);
         self.stress.push(Matrix3::zeros());
         self.velocity.push(SVector::zeros());
+        self.stress_share.push(1.0);
         self.porosity.push(1.0);
     }
 }

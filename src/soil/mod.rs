@@ -8,13 +8,15 @@
 //! Methods Appl. Mech. Eng. 139:375 (the kernel-gradient correction of Bonet & Lok 1999), so
 //! that a linear velocity field is read exactly on a truncated support: without it a particle
 //! on a free surface reads half the normal strain rate, and the loaded top row of a column
-//! compressed 2.5 times as much as its stiffness allows. A near-singular K_i (|K_i⁻¹| ≥
-//! [`MAX_NORMALISATION`]: a lone particle, a thin jet) is left out (K_i = I).
+//! compressed 2.5 times as much as its stiffness allows. A near-singular K_i (a lone particle, a
+//! thin jet) is left out ([`kernel::gradient_correction`]).
 //! Momentum: dv_i/dt = Σ_j m_j (σ_i/ρ_i² + σ_j/ρ_j² + (R_i + R_j) f_ij^n − Π_ij I)·∇_i W_ij + g,
 //! with Monaghan's artificial viscosity Π_ij and the artificial stress R of Monaghan (2000) and
 //! Gray, Monaghan & Swift (2001), f_ij = W(r_ij)/W(dx).
 //! Wall particles enter both sweeps with the Morris velocity and the extrapolated stress of
-//! `boundary`, the density and mass of the soil particle they face.
+//! `boundary`, the density and mass of the soil particle they face; in the momentum their pair
+//! terms of stress are weighted by the share of soil their mirror image holds (0 above the
+//! soil's surface, [`crate::particles::WallSet::stress_share`]).
 
 pub mod bui2008_drucker_prager;
 pub mod material;
@@ -22,17 +24,11 @@ pub mod material;
 pub use material::MaterialModel;
 
 use crate::boundary;
-use crate::kernel::Kernel;
+use crate::kernel::{self, Kernel};
 use crate::neighbours::NeighbourList;
 use crate::particles::{SoilSet, WallSet};
 use nalgebra::{Matrix3, SMatrix, SVector};
 use rayon::prelude::*;
-
-/// Largest Frobenius norm of K_i⁻¹ for which the velocity gradient is normalised. On the
-/// lattice (cubic spline, h = 1.2 dx) |K⁻¹| is 1.43 inside (√2/0.991), 2.39 on a flat free
-/// surface and 3.98 in a right-angled corner; sparser supports (a splash, a detached grain)
-/// keep the plain gradient rather than amplify it.
-pub const MAX_NORMALISATION: f64 = 5.0;
 
 /// Numerical parameters of the soil stage.
 #[derive(Clone, Debug)]
@@ -195,11 +191,7 @@ impl<const D: usize> SoilStage<D> {
                     l -= v_ib * grad.transpose() * volume;
                     k -= x_ib * grad.transpose() * volume;
                 }
-                // a near-singular K (a lone particle, a thin jet) is left out
-                if let Some(inverse) = k.try_inverse().filter(|inv| inv.norm() < MAX_NORMALISATION)
-                {
-                    l *= inverse;
-                }
+                l *= kernel::gradient_correction(&k);
                 let mut l3 = Matrix3::zeros();
                 l3.view_mut((0, 0), (D, D)).copy_from(&l);
                 *l_out = l3;
@@ -301,10 +293,13 @@ impl<const D: usize> SoilStage<D> {
                     let grad = num.kernel.grad(&x_ib, r);
                     let v_ib = boundary::relative_velocity(walls, b, xi, vi, num.spacing);
                     let pi_ib = viscosity(&v_ib, &x_ib, c_i, rho_i);
-                    let t = sigma_i + in_plane::<D>(&walls.stress[b]) * inv_rho2
+                    // the mirror image holds `share` of a soil particle (0 above the surface)
+                    let share = walls.stress_share[b];
+                    let t = (sigma_i + in_plane::<D>(&walls.stress[b]) * inv_rho2) * share
                         - SMatrix::<f64, D, D>::identity() * pi_ib;
-                    let r_ib =
-                        num.pair_artificial_stress(art_r[i] + wall_r[b] * inv_rho2, r) * grad;
+                    let r_ib = num.pair_artificial_stress(art_r[i] + wall_r[b] * inv_rho2, r)
+                        * grad
+                        * share;
                     a += (t * grad + r_ib) * mass_b;
                     a_r += r_ib * mass_b;
                 }
