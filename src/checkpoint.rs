@@ -11,7 +11,7 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"GEOSPHCK";
 /// Bumped whenever the entries change: a checkpoint of another layout is refused.
-const FORMAT: u32 = 3;
+const FORMAT: u32 = 2;
 
 /// Why a checkpoint could not be read.
 #[derive(Debug, thiserror::Error)]

@@ -198,9 +198,14 @@ pub const MAX_CORRECTION: f64 = 5.0;
 /// reads a linear field f exactly on a cut support. The identity where K_i is near singular
 /// (|K_i⁻¹| ≥ [`MAX_CORRECTION`]).
 pub fn gradient_correction<const D: usize>(moment: &SMatrix<f64, D, D>) -> SMatrix<f64, D, D> {
-    (moment.try_inverse())
-        .filter(|inverse| inverse.norm() < MAX_CORRECTION)
-        .unwrap_or_else(SMatrix::identity)
+    corrected_inverse(moment).unwrap_or_else(SMatrix::identity)
+}
+
+/// K⁻¹ of [`gradient_correction`], `None` where K is near singular.
+pub fn corrected_inverse<const D: usize>(
+    moment: &SMatrix<f64, D, D>,
+) -> Option<SMatrix<f64, D, D>> {
+    (moment.try_inverse()).filter(|inverse| inverse.norm() < MAX_CORRECTION)
 }
 
 /// A Shepard (normalised) kernel average f̄ = Σ_j f_j w_j / Σ_j w_j (Shepard 1968), with w_j

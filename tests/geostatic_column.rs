@@ -1,6 +1,6 @@
 //! A linear elastic column brought to rest by the gravity ramp, in a box of free-slip walls:
 //! σ_yy = −ρ g d (d from the free surface) and σ_xx/σ_yy = ν/(1 − ν); under a surface load p,
-//! σ_yy = −(p + ρ g d): free-slip walls carry none of it.
+//! σ_yy = −(p + ρ g d) over the kernel's gradient moment: free-slip walls carry none of it.
 
 mod common;
 
@@ -144,7 +144,7 @@ fn settled_column_carries_its_weight() {
 /// were weighted by their stress share) they pushed the top rows down, and σ_yy M/(p + ρ g d)
 /// read 1.022 (this test measured it; 1.004 weighted).
 #[test]
-fn a_loaded_column_passes_its_load_to_the_floor() {
+fn free_slip_walls_take_none_of_a_surface_load() {
     let (sim, top) = settled("loaded-column", LOADED);
     let (rho, g, p, dx) = (1590.0, 9.81, 5.0e4, 0.02);
     let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);

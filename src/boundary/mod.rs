@@ -140,13 +140,14 @@ pub fn extrapolate_wall_stress<const D: usize>(
             sigma
         },
     );
+    let support = kernel.support();
     let mut share = std::mem::take(&mut walls.stress_share);
     share.resize(walls.len(), 1.0);
     if let Some(up) = (-gravity).try_normalize(0.0) {
         share
             .par_iter_mut()
             .enumerate()
-            .for_each(|(b, s)| *s = beside_soil(walls, b, soil, wall_to_soil, &up, dx));
+            .for_each(|(b, s)| *s = beside_soil(walls, b, soil, wall_to_soil, &up, (dx, support)));
     } else {
         share.fill(1.0);
     }
@@ -165,7 +166,8 @@ pub fn extrapolate_wall_stress<const D: usize>(
 }
 
 /// The share of the soil's stress that wall particle `b` carries: 1 up to half a spacing above
-/// the highest soil particle in front of its face (measured along the wall, against gravity),
+/// the highest soil particle in front of it within the kernel's support (measured along the
+/// wall, against gravity),
 /// falling to 0 one spacing above it; 1 on a floor or a lid (no direction along the wall goes
 /// up). Above the soil's surface a wall particle has no soil at its mirror image; with the
 /// Shepard mean alone it copies the top rows' stress and loads them like an overburden
@@ -182,7 +184,7 @@ fn beside_soil<const D: usize>(
     soil: &SoilSet<D>,
     wall_to_soil: &NeighbourList,
     up: &SVector<f64, D>,
-    dx: f64,
+    (dx, support): (f64, f64),
 ) -> f64 {
     let n = &walls.normal[b];
     let Some(along) = (up - n * up.dot(n)).try_normalize(1e-9) else {
@@ -190,7 +192,8 @@ fn beside_soil<const D: usize>(
     };
     let highest = (wall_to_soil.of(b).iter())
         .map(|&a| &soil.position[a as usize])
-        .filter(|x| walls.distance_in_front(b, x) > 0.0)
+        .filter(|x| walls.normal[b].dot(&(*x - walls.position[b])) > 0.0)
+        .filter(|x| (*x - walls.position[b]).norm() < support)
         .map(|x| (x - walls.position[b]).dot(&along))
         .fold(f64::NEG_INFINITY, f64::max);
     (2.0 + 2.0 * highest / dx).clamp(0.0, 1.0)

@@ -1176,7 +1176,8 @@ impl FluidStage {
     /// differences as [`Self::pair_difference`] gives them), for pore water beside a wall: the wall's
     /// hydrostatic mirror also imposes the hydrostatic gradient along the wall, which seepage
     /// does not follow (measured: the Terzaghi column's initial excess pore pressure 1.06 Δσ
-    /// with the mirror, 1.00 without). `None` where that correction is near singular.
+    /// with the mirror, 1.00 without). `None` where that correction is near singular
+    /// ([`kernel::corrected_inverse`]).
     fn gradient_over_water(
         &self,
         step: &StepData,
@@ -1189,8 +1190,7 @@ impl FluidStage {
             sum += pk.grad * (vol[j] * self.pair_difference(step, node_pressure, i, j, pk));
             m -= pk.x_ij * pk.grad.transpose() * vol[j];
         }
-        let inverse = m.try_inverse().filter(|_| m.determinant() > 0.1)?;
-        Some(inverse * sum)
+        Some(kernel::corrected_inverse(&m)? * sum)
     }
 
     /// The Lind et al. (2012) shift of water particle i moving at `v` ([`lind2012_shifting`]),

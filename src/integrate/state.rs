@@ -193,7 +193,6 @@ impl Simulation {
         // refreshed only by steps that move the soil: kept from the last one
         w.matrices("walls.stress", &self.walls.stress);
         w.vectors("walls.velocity", &self.walls.velocity);
-        w.f64s("walls.stress_share", &self.walls.stress_share);
         if let Some(fluid) = &self.fluid_stage {
             fluid.write_state(w);
         }
@@ -240,13 +239,10 @@ impl Simulation {
         self.water_escaped = r.u64("water_escaped")?;
         self.water_escape_speed_max = r.f64("water_escape_speed_max")?;
         let (stress, velocity) = (r.matrices("walls.stress")?, r.vectors("walls.velocity")?);
-        let share = r.f64s("walls.stress_share")?;
-        let n = self.walls.len();
-        if stress.len() != n || velocity.len() != n || share.len() != n {
+        if stress.len() != self.walls.len() || velocity.len() != self.walls.len() {
             return Err(CheckpointError::mismatch("walls"));
         }
         (self.walls.stress, self.walls.velocity) = (stress, velocity);
-        self.walls.stress_share = share;
         if let Some(fluid) = self.fluid_stage.as_mut() {
             fluid.read_state(r)?;
         }

@@ -134,13 +134,14 @@ pub struct WallSet<const D: usize> {
     pub normal: Vec<SVector<f64, D>>,
     pub face_distance: Vec<f64>,
     pub slip: Vec<Slip>,
-    /// Stress extrapolated from the neighbouring soil each step.
+    /// Stress extrapolated from the neighbouring soil each step (times `stress_share`).
     pub stress: Vec<Matrix3<f64>>,
     /// Velocity extrapolated from the neighbouring soil each step (free-slip walls).
     pub velocity: Vec<SVector<f64, D>>,
     /// How much soil the mirror image a wall particle stands for holds, refreshed with the
-    /// stress: 1 beside and below the soil, 0 a spacing above its surface (the mirror of empty
-    /// space). The soil's wall pairs are weighted by it.
+    /// stress (recomputed before each use, so not checkpointed): 1 beside and below the soil,
+    /// on floors and lids and without gravity, 0 a spacing above the soil's surface (the mirror
+    /// of empty space). The soil's wall pairs are weighted by it.
     pub stress_share: Vec<f64>,
     /// Porosity of the mixture cell a wall particle stands for: 1, or that of the porous soil
     /// beside it (set by the coupling), so that pore water by a wall sees grains on both sides.

@@ -293,13 +293,14 @@ impl<const D: usize> SoilStage<D> {
                     let grad = num.kernel.grad(&x_ib, r);
                     let v_ib = boundary::relative_velocity(walls, b, xi, vi, num.spacing);
                     let pi_ib = viscosity(&v_ib, &x_ib, c_i, rho_i);
-                    // the mirror image holds `share` of a soil particle (0 above the surface)
+                    // the mirror image holds `share` of a soil particle (0 above the surface);
+                    // the wall's stress carries it already
                     let share = walls.stress_share[b];
-                    let t = (sigma_i + in_plane::<D>(&walls.stress[b]) * inv_rho2) * share
+                    let t = sigma_i * share + in_plane::<D>(&walls.stress[b]) * inv_rho2
                         - SMatrix::<f64, D, D>::identity() * pi_ib;
-                    let r_ib = num.pair_artificial_stress(art_r[i] + wall_r[b] * inv_rho2, r)
-                        * grad
-                        * share;
+                    let r_ib = num
+                        .pair_artificial_stress(art_r[i] * share + wall_r[b] * inv_rho2, r)
+                        * grad;
                     a += (t * grad + r_ib) * mass_b;
                     a_r += r_ib * mass_b;
                 }
