@@ -47,58 +47,33 @@ normal = [-1.0, 0.0]
 slip = "free_slip"
 "#;
 
-/// A 0.2 m × 1.0 m stiffer column (E = 10 MPa) under a 50 kPa surface load, at 2 cm.
-const LOADED: &str = r#"
-[time]
-end = 1e-3
-output_interval = 1e-3
-[numerics]
-spacing = 0.02
-[initial_stress]
-kind = "gravity_ramp"
-ramp_time = 0.2
-settle_time = 0.6
-[[material]]
-name = "elastic"
-model = "linear_elastic"
-density = 1590.0
-youngs_modulus = 1e7
-poisson_ratio = 0.3
-[[soil]]
-material = "elastic"
-shape = "rectangle"
-min = [0.0, 0.0]
-max = [0.2, 1.0]
+/// A surface load over the column's width, 50 kPa.
+const LOAD: &str = r#"
 [[load]]
 kind = "surface"
 pressure = 5.0e4
 x_min = 0.0
 x_max = 0.2
-[[wall]]
-shape = "box"
-min = [-0.08, -0.08]
-max = [0.28, 0.0]
-normal = [0.0, 1.0]
-slip = "free_slip"
-[[wall]]
-shape = "box"
-min = [-0.08, 0.0]
-max = [0.0, 1.2]
-normal = [1.0, 0.0]
-slip = "free_slip"
-[[wall]]
-shape = "box"
-min = [0.2, 0.0]
-max = [0.28, 1.2]
-normal = [-1.0, 0.0]
-slip = "free_slip"
 "#;
 
-/// The column of `text` settled under the gravity ramp, and the height of its surface.
-fn settled(name: &str, text: &str) -> (Simulation, f64) {
+/// The column made 0.2 m × 1.0 m, stiffer (E = 10 MPa) and finer (2 cm), for the load.
+const LOADED: [&str; 7] = [
+    "numerics.spacing=0.02",
+    "soil.0.max=[0.2,1.0]",
+    "wall.2.min=[0.2,0.0]",
+    "material.0.youngs_modulus=1e7",
+    "material.0.density=1590.0",
+    "initial_stress.ramp_time=0.2",
+    "initial_stress.settle_time=0.6",
+];
+
+/// The column of `text` with `overrides`, settled under the gravity ramp, and the height of its
+/// surface.
+fn settled(name: &str, text: &str, overrides: &[&str]) -> (Simulation, f64) {
     let dir = common::temp_dir(name);
     let path = common::write_case(&dir, name, text);
-    let mut sim = Simulation::new(Scene::load(&path, &[]).unwrap()).unwrap();
+    let overrides: Vec<String> = overrides.iter().map(|o| o.to_string()).collect();
+    let mut sim = Simulation::new(Scene::load(&path, &overrides).unwrap()).unwrap();
     sim.settle_under_gravity(|_, _| {}).unwrap();
     let ramp = sim.ramp.unwrap();
     assert!(ramp.kinetic_energy_ratio < 0.05, "settled: {ramp:?}");
@@ -114,7 +89,7 @@ fn settled(name: &str, text: &str) -> (Simulation, f64) {
 
 #[test]
 fn settled_column_carries_its_weight() {
-    let (sim, top) = settled("column", COLUMN);
+    let (sim, top) = settled("column", COLUMN, &[]);
     let (rho, g, height, dx, nu) = (2000.0, 9.81, 1.0, 0.05, 0.3);
     let mut worst: f64 = 0.0;
     let (mut ratio_sum, mut count) = (0.0, 0);
@@ -145,7 +120,7 @@ fn settled_column_carries_its_weight() {
 /// read 1.022 (this test measured it; 1.004 weighted).
 #[test]
 fn free_slip_walls_take_none_of_a_surface_load() {
-    let (sim, top) = settled("loaded-column", LOADED);
+    let (sim, top) = settled("loaded-column", &format!("{COLUMN}{LOAD}"), &LOADED);
     let (rho, g, p, dx) = (1590.0, 9.81, 5.0e4, 0.02);
     let kernel = Kernel::<2>::new(KernelKind::CubicSpline, 1.2 * dx);
     let moment: f64 = (-4..=4)
